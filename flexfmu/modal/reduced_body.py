@@ -1,0 +1,183 @@
+"""The reduced flexible body: what the multibody solver needs, computed once.
+
+Stored as ``.npz`` without pickles: plain numeric and string arrays, a format version and
+the hash of the FE input and reduction settings it came from.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..fe.model import FEModel
+from .craig_bampton import craig_bampton
+from .damping import Damping
+from .invariants import Invariants, inertia_invariants
+
+FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class Reduction:
+    """How to reduce an FE model.
+
+    Attributes
+    ----------
+    interface : node indices of the Craig-Bampton interface (empty: free-interface modes)
+    n_modes : number of (fixed-interface) normal modes kept, or None
+    max_frequency_hz : cut-off frequency of those modes [Hz], or None
+    damping : modal damping
+    """
+
+    interface: tuple = ()
+    n_modes: int | None = 10
+    max_frequency_hz: float | None = None
+    damping: Damping = field(default_factory=Damping)
+
+    def key(self) -> dict:
+        return {"interface": [int(i) for i in self.interface], "n_modes": self.n_modes,
+                "max_frequency_hz": self.max_frequency_hz, "damping": asdict(self.damping)}
+
+
+@dataclass(frozen=True, eq=False)
+class ReducedBody:
+    """A flexible body reduced to m M-orthonormal modes (modal mass = identity).
+
+    Attributes
+    ----------
+    name, source_hash : label and the hash of the FE data and Reduction it came from
+    node_ids : (N,) node numbers; coords : (N, 3) [m] undeformed, body axes
+    interface_nodes : (k,) node indices of the interface
+    frequencies_hz : (m,) natural frequencies of the orthonormal basis [Hz]
+    stiffness : (m,) diagonal modal stiffness omega^2 [1/s^2]
+    damping : (m, m) modal damping matrix [1/s]
+    modes_t, modes_r : (N, 3, m) translation [m] and rotation [rad] of each node per unit q
+    has_rotation : (N,) whether a node carries rotational DOFs
+    invariants : Invariants
+    stress : dict name -> array, modal stress shapes per element group (see the groups)
+    """
+
+    name: str
+    source_hash: str
+    node_ids: np.ndarray
+    coords: np.ndarray
+    interface_nodes: np.ndarray
+    frequencies_hz: np.ndarray
+    stiffness: np.ndarray
+    damping: np.ndarray
+    modes_t: np.ndarray
+    modes_r: np.ndarray
+    has_rotation: np.ndarray
+    invariants: Invariants
+    stress: dict
+
+    @property
+    def n_modes(self) -> int:
+        return self.stiffness.size
+
+    def save(self, path) -> Path:
+        """Write to ``path`` (.npz) atomically."""
+        path = Path(path)
+        arrays = {
+            "format_version": np.array(FORMAT_VERSION), "name": np.array(self.name),
+            "source_hash": np.array(self.source_hash), "node_ids": self.node_ids,
+            "coords": self.coords, "interface_nodes": self.interface_nodes,
+            "frequencies_hz": self.frequencies_hz, "stiffness": self.stiffness,
+            "damping": self.damping, "modes_t": self.modes_t, "modes_r": self.modes_r,
+            "has_rotation": self.has_rotation, **self.invariants.as_arrays("inv_"),
+            **{"stress_" + k: v for k, v in self.stress.items()},
+        }
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz")
+        os.close(fd)
+        np.savez(tmp, **arrays)
+        os.replace(tmp, path)
+        return path
+
+    @classmethod
+    def load(cls, path) -> "ReducedBody":
+        """Read a file written by :meth:`save`; checks the format version and shapes."""
+        path = Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                d = {k: data[k] for k in data.files}
+        except (OSError, ValueError) as exc:
+            raise InputError(f"cannot read reduced body ({exc})", where=str(path)) from None
+        version = int(d.get("format_version", -1))
+        if version != FORMAT_VERSION:
+            raise InputError(f"unsupported format version (this flexfmu reads {FORMAT_VERSION})",
+                             where=str(path), field="format_version", value=version)
+        try:
+            body = cls(
+                name=str(d["name"]), source_hash=str(d["source_hash"]), node_ids=d["node_ids"],
+                coords=d["coords"], interface_nodes=d["interface_nodes"],
+                frequencies_hz=d["frequencies_hz"], stiffness=d["stiffness"],
+                damping=d["damping"], modes_t=d["modes_t"], modes_r=d["modes_r"],
+                has_rotation=d["has_rotation"], invariants=Invariants.from_arrays(d, "inv_"),
+                stress={k[7:]: v for k, v in d.items() if k.startswith("stress_")})
+        except KeyError as exc:
+            raise InputError("reduced body file lacks a field", where=str(path),
+                             field=str(exc), value=None) from None
+        m, N = body.stiffness.size, body.node_ids.size
+        for name, shape in (("modes_t", (N, 3, m)), ("modes_r", (N, 3, m)), ("coords", (N, 3)),
+                            ("damping", (m, m)), ("frequencies_hz", (m,))):
+            if getattr(body, name).shape != shape:
+                raise InputError(f"has shape {getattr(body, name).shape}, expected {shape}",
+                                 where=str(path), field=name, value=None)
+        return body
+
+
+def source_hash(model: FEModel, reduction: Reduction) -> str:
+    """SHA-256 of the FE data (nodes, DOFs, supports, K, M) and the reduction settings."""
+    h = hashlib.sha256()
+    h.update(f"flexfmu reduced body v{FORMAT_VERSION}".encode())
+    for arr in (model.node_ids, model.coords, model.dofs, model.fixed):
+        h.update(np.ascontiguousarray(arr).tobytes())
+    for mat in (model.stiffness, model.mass):
+        mat = mat.tocsr()
+        mat.sort_indices()
+        for arr in (mat.indptr, mat.indices, mat.data):
+            h.update(np.ascontiguousarray(arr).tobytes())
+    h.update(json.dumps(reduction.key(), sort_keys=True).encode())
+    return h.hexdigest()
+
+
+def _node_vectors(model: FEModel, shapes: np.ndarray, components: slice):
+    out = np.zeros((model.n_nodes, 3, shapes.shape[1]))
+    rows = model.dof_table[:, components]
+    present = rows >= 0
+    out[present] = shapes[rows[present]]
+    return out
+
+
+def stress_shapes(model: FEModel, shapes: np.ndarray) -> dict:
+    """Modal stress shapes of every element group of a built-in model."""
+    out = {}
+    for group in model.elements:
+        conn = np.asarray(group.connectivity)
+        rows = model.dof_table[conn].reshape(conn.shape[0], -1)
+        out.update(group.stress_shapes(model.coords, shapes[rows]))
+    return out
+
+
+def reduce(model: FEModel, reduction: Reduction = Reduction()) -> ReducedBody:
+    """Reduce ``model`` (under its supports) to an orthonormal Craig-Bampton body."""
+    modes = craig_bampton(model, np.asarray(reduction.interface, dtype=np.int64),
+                          reduction.n_modes, max_frequency_hz=reduction.max_frequency_hz)
+    shapes = modes.shapes
+    return ReducedBody(
+        name=model.name, source_hash=source_hash(model, reduction), node_ids=model.node_ids,
+        coords=model.coords, interface_nodes=np.asarray(reduction.interface, dtype=np.int64),
+        frequencies_hz=modes.frequencies_hz, stiffness=modes.omega2,
+        damping=reduction.damping.matrix(modes.omega2),
+        modes_t=_node_vectors(model, shapes, slice(0, 3)),
+        modes_r=_node_vectors(model, shapes, slice(3, 6)),
+        has_rotation=(model.dof_table[:, 3:] >= 0).any(axis=1),
+        invariants=inertia_invariants(model, shapes), stress=stress_shapes(model, shapes))
