@@ -1,0 +1,73 @@
+"""Command line: ``flexfmu modes SOURCE`` (and more commands as the package grows)."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+from pathlib import Path
+
+from . import __version__
+from .errors import FlexfmuError
+from .fe.readers import read_full
+from .modal.eigen import normal_modes
+from .scene import load_scene
+
+
+def _models(source: Path, nodes: Path | None):
+    """(body name, FE model under its own supports) for every flexible body in SOURCE."""
+    suffix = source.suffix.lower()
+    if suffix == ".toml":
+        return [(b.name, b.model) for b in load_scene(source).flexible_bodies]
+    if suffix == ".full":
+        return [(source.stem, read_full(source, nodes=nodes))]
+    raise FlexfmuError(f"{source}: unknown kind of file; give a scenario (.toml) or an "
+                       "ANSYS .full file")
+
+
+def cmd_modes(args) -> int:
+    rows = []
+    for body, model in _models(Path(args.source), args.nodes):
+        modes = normal_modes(model, args.count)
+        print(f"{body}: {model.n_nodes} nodes, {model.free.size} free DOFs, "
+              f"{modes.n_rigid} rigid-body mode(s) left out")
+        print(f"  {'mode':>4}  {'frequency [Hz]':>16}")
+        for i, f in enumerate(modes.frequencies_hz, start=1):
+            print(f"  {i:>4}  {f:>16.6f}")
+            rows.append((body, i, f))
+    if args.csv:
+        args.csv.parent.mkdir(parents=True, exist_ok=True)
+        with args.csv.open("w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["body", "mode", "frequency_hz"])
+            w.writerows((b, i, repr(float(f))) for b, i, f in rows)
+    return 0
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="flexfmu",
+        description="Flexible multibody dynamics: FE models, modal reduction, simulation, FMU.")
+    p.add_argument("--version", action="version", version=f"flexfmu {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    m = sub.add_parser(
+        "modes", help="natural frequencies of the flexible bodies in a scenario or FE file",
+        description="Natural frequencies of each flexible body's FE model under the supports "
+                    "the scene (or file) puts on that body directly, lowest first; rigid-body "
+                    "modes are left out.")
+    m.add_argument("source", help="scenario file (.toml) or ANSYS stiffness/mass file (.full)")
+    m.add_argument("--count", type=int, default=10, help="modes per body (default 10)")
+    m.add_argument("--csv", type=Path, help="also write columns body,mode,frequency_hz here")
+    m.add_argument("--nodes", type=Path, help="node coordinates for a .full file (.rst, .cdb or "
+                   "NLIST text; default: a .rst or .cdb of the same name beside it)")
+    m.set_defaults(func=cmd_modes)
+    return p
+
+
+def main(argv=None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except FlexfmuError as exc:
+        print(f"flexfmu: error: {exc}", file=sys.stderr)
+        return 2

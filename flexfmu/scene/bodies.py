@@ -1,0 +1,203 @@
+"""Scene bodies: the FE model of a flexible body (built-in mesh or imported file), its
+supports and reduction settings, and rigid bodies."""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..fe import BeamSection, FEModel, Material, fix, node_at, nodes_in_box
+from ..fe.mesh import rectangular_plate, straight_beam
+from ..fe.readers import read_full, read_harwell_boeing, read_matrix_market
+from ..modal.damping import Damping
+from ..modal.reduced_body import Reduction
+from .toml_table import Table
+
+MESHES = ("beam", "plate", "ansys_full", "harwell_boeing", "matrix_market")
+
+
+@contextmanager
+def located(table: Table, key: str = ""):
+    """Give errors raised below a table's key the file and key path they came from."""
+    try:
+        yield
+    except InputError as exc:
+        if exc.where:
+            raise
+        field = table.path(key) + (f".{exc.field}" if exc.field else "") if key else exc.field
+        raise InputError(exc.reason, where=table.file, field=field, value=exc.value) from None
+
+
+@dataclass(frozen=True)
+class FlexibleBody:
+    name: str
+    model: FEModel          # with the body's own supports applied
+    reduction: Reduction
+
+
+@dataclass(frozen=True)
+class RigidBody:
+    """Mass [kg], inertia (3, 3) [kg m^2] about the centre of mass, position (3,) [m]."""
+
+    name: str
+    mass: float
+    inertia: np.ndarray
+    position: np.ndarray
+
+
+def read_material(t: Table) -> Material:
+    with located(t):
+        m = Material(t.number("density", positive=True), t.number("youngs_modulus", positive=True),
+                     t.number("poisson_ratio"))
+    t.done()
+    return m
+
+
+def _section(t: Table) -> BeamSection:
+    shape = t.string("shape", choices=("rectangle", "circle", "general"))
+    with located(t):
+        if shape == "rectangle":
+            s = BeamSection.rectangle(t.number("height_y", positive=True),
+                                      t.number("width_z", positive=True))
+        elif shape == "circle":
+            s = BeamSection.circle(t.number("diameter", positive=True))
+        else:
+            s = BeamSection(t.number("area", positive=True), t.number("iy", positive=True),
+                            t.number("iz", positive=True), t.number("torsion_constant", positive=True),
+                            t.number("cy", None, positive=True), t.number("cz", None, positive=True))
+    t.done()
+    return s
+
+
+def _file(t: Table, key: str, base: Path, *, required: bool = True) -> Path | None:
+    """Path of a file named in ``key``, relative to the scenario file."""
+    if not required and key not in t:
+        t.raw(key, None)
+        return None
+    p = base / t.string(key)
+    if not p.is_file():
+        raise t.error(key, "file not found", str(p))
+    return p
+
+
+def build_fe(t: Table, name: str, materials: dict, base: Path) -> FEModel:
+    """FE model of one body from its ``fe`` table."""
+    mesh = t.string("mesh", choices=MESHES)
+    with located(t):
+        if mesh in ("beam", "plate"):
+            mat_name = t.string("material")
+            if mat_name not in materials:
+                raise t.error("material", f"no such material; defined: {sorted(materials)}", mat_name)
+            material = materials[mat_name]
+            lumped = t.string("mass_matrix", "consistent", choices=("consistent", "lumped")) == "lumped"
+        if mesh == "beam":
+            model = straight_beam(
+                t.numbers("start", length=3), t.numbers("end", length=3),
+                t.integer("elements", minimum=1), _section(t.table("section")), material,
+                orientation=t.numbers("orientation", [0.0, 1.0, 0.0], length=3),
+                rotary_inertia=t.boolean("rotary_inertia", True), lumped=lumped, name=name)
+        elif mesh == "plate":
+            model = rectangular_plate(
+                t.numbers("origin", [0.0, 0.0, 0.0], length=3), t.numbers("size", length=2),
+                _divisions(t), t.number("thickness", positive=True), material,
+                lumped=lumped, name=name)
+        elif mesh == "ansys_full":
+            model = read_full(_file(t, "file", base), nodes=_file(t, "nodes", base, required=False),
+                              name=name)
+        else:
+            reader = read_harwell_boeing if mesh == "harwell_boeing" else read_matrix_market
+            model = reader(*(_file(t, k, base) for k in ("stiffness", "mass", "mapping", "nodes")),
+                           name=name)
+    t.done()
+    return model
+
+
+def _divisions(t: Table) -> list[int]:
+    """Plate ``elements``: one count for both directions, or [nx, ny]."""
+    v = t.raw("elements")
+    counts = [v, v] if isinstance(v, int) else v
+    if not (isinstance(counts, list) and len(counts) == 2
+            and all(isinstance(x, int) and not isinstance(x, bool) and x >= 1 for x in counts)):
+        raise t.error("elements", "must be a count or two counts [nx, ny], each >= 1", v)
+    return counts
+
+
+def select_nodes(t: Table, model: FEModel) -> np.ndarray:
+    """Nodes chosen by exactly one of ``nodes`` (set name), ``at`` (point),
+    ``box`` ([lower, upper]) or ``node_ids`` (node numbers)."""
+    given = [k for k in ("nodes", "at", "box", "node_ids") if k in t]
+    if len(given) != 1:
+        raise t.error("nodes", "give exactly one of nodes, at, box, node_ids", given)
+    key = given[0]
+    with located(t, key):
+        if key == "nodes":
+            return model.node_set(t.string("nodes"))
+        if key == "at":
+            return np.array([node_at(model, t.numbers("at", length=3))])
+        if key == "box":
+            box = t.raw("box")
+            if not (isinstance(box, list) and len(box) == 2):
+                raise t.error("box", "must be [[xmin, ymin, zmin], [xmax, ymax, zmax]]", box)
+            return nodes_in_box(model, *box)
+        ids = t.raw("node_ids")
+        if not isinstance(ids, list) or not ids:
+            raise t.error("node_ids", "must be a list of node numbers", ids)
+        return np.array([model.node_index(i) for i in ids])
+
+
+def apply_supports(tables: list[Table], model: FEModel) -> FEModel:
+    for s in tables:
+        nodes = select_nodes(s, model)
+        dofs = s.raw("dofs", ["all"])
+        with located(s, "dofs"):
+            model = fix(model, nodes, dofs)
+        s.done()
+    return model
+
+
+def read_reduction(t: Table | None, model: FEModel) -> Reduction:
+    if t is None:
+        return Reduction()
+    interface = []
+    for i, entry in enumerate(t.raw("interface", [])):
+        if isinstance(entry, str):
+            with located(t, f"interface[{i}]"):
+                interface.extend(model.node_set(entry).tolist())
+        elif isinstance(entry, list):
+            with located(t, f"interface[{i}]"):
+                interface.append(node_at(model, entry))
+        else:
+            raise t.error(f"interface[{i}]", "must be a node set name or a point [x, y, z]", entry)
+    damping = Damping()
+    if "damping" in t:
+        d = t.table("damping")
+        with located(d):
+            damping = Damping(beta=d.number("beta", 0.0, minimum=0.0), ratio=d.raw("ratio", ()))
+        d.done()
+    count = t.integer("count", 10 if "max_frequency_hz" not in t else None, minimum=1)
+    reduction = Reduction(interface=tuple(dict.fromkeys(interface)), n_modes=count,
+                          max_frequency_hz=t.number("max_frequency_hz", None, positive=True),
+                          damping=damping)
+    t.done()
+    return reduction
+
+
+def read_body(t: Table, name: str, materials: dict, base: Path):
+    kind = t.string("type", choices=("flexible", "rigid"))
+    if kind == "rigid":
+        inertia = np.asarray(t.numbers("inertia", length=3))
+        body = RigidBody(name, t.number("mass", positive=True), np.diag(inertia),
+                         np.asarray(t.numbers("position", length=3)))
+        if np.any(inertia < 0):
+            raise t.error("inertia", "principal inertias must be >= 0", inertia.tolist())
+    else:
+        model = build_fe(t.table("fe"), name, materials, base)
+        model = apply_supports(t.tables("supports"), model)
+        reduction = read_reduction(t.table("modes") if "modes" in t else None, model)
+        body = FlexibleBody(name, model, reduction)
+    t.done()
+    return body

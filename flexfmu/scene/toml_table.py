@@ -1,0 +1,116 @@
+"""Strict, typed access to a TOML table that names the file and key path in every error."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+
+from ..errors import InputError
+
+_MISSING = object()
+
+
+def read_toml(path) -> "Table":
+    path = Path(path)
+    try:
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise InputError("scenario file not found", where=str(path)) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"not valid TOML ({exc})", where=str(path)) from None
+    return Table(data, str(path), "")
+
+
+class Table:
+    """A TOML table; every key read is recorded so :meth:`done` can reject unknown keys."""
+
+    def __init__(self, data: dict, file: str, prefix: str):
+        self.data, self.file, self.prefix = data, file, prefix
+        self._used: set[str] = set()
+
+    def path(self, key: str) -> str:
+        return f"{self.prefix}.{key}" if self.prefix else key
+
+    def error(self, key: str, reason: str, value=None) -> InputError:
+        return InputError(reason, where=self.file, field=self.path(key), value=value)
+
+    def __contains__(self, key):
+        return key in self.data
+
+    def raw(self, key, default=_MISSING):
+        self._used.add(key)
+        if key not in self.data:
+            if default is _MISSING:
+                raise self.error(key, "required key is missing")
+            return default
+        return self.data[key]
+
+    def number(self, key, default=_MISSING, *, positive=False, minimum=None) -> float:
+        v = self.raw(key, default)
+        if v is None:
+            return None
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise self.error(key, "must be a finite number", v)
+        if positive and v <= 0:
+            raise self.error(key, "must be > 0", v)
+        if minimum is not None and v < minimum:
+            raise self.error(key, f"must be >= {minimum}", v)
+        return float(v)
+
+    def integer(self, key, default=_MISSING, *, minimum=None) -> int:
+        v = self.raw(key, default)
+        if v is None:
+            return None
+        if isinstance(v, bool) or not isinstance(v, int) or (minimum is not None and v < minimum):
+            raise self.error(key, "must be a whole number" + (f" >= {minimum}" if minimum is not None else ""), v)
+        return v
+
+    def string(self, key, default=_MISSING, *, choices=None) -> str:
+        v = self.raw(key, default)
+        if not isinstance(v, str):
+            raise self.error(key, "must be a string", v)
+        if choices is not None and v not in choices:
+            raise self.error(key, f"must be one of {sorted(choices)}", v)
+        return v
+
+    def boolean(self, key, default=_MISSING) -> bool:
+        v = self.raw(key, default)
+        if not isinstance(v, bool):
+            raise self.error(key, "must be true or false", v)
+        return v
+
+    def numbers(self, key, default=_MISSING, *, length=None) -> list[float]:
+        v = self.raw(key, default)
+        ok = isinstance(v, list) and all(
+            not isinstance(x, bool) and isinstance(x, (int, float)) and math.isfinite(x) for x in v)
+        if not ok or (length is not None and len(v) != length):
+            what = f"{length} finite numbers" if length else "a list of finite numbers"
+            raise self.error(key, f"must be {what}", v)
+        return [float(x) for x in v]
+
+    def table(self, key, default=_MISSING) -> "Table":
+        v = self.raw(key, default)
+        if not isinstance(v, dict):
+            raise self.error(key, "must be a table", v)
+        return Table(v, self.file, self.path(key))
+
+    def tables(self, key) -> list["Table"]:
+        """An array of tables (``[[key]]``); empty if absent."""
+        v = self.raw(key, [])
+        if not isinstance(v, list) or not all(isinstance(x, dict) for x in v):
+            raise self.error(key, "must be an array of tables ([[...]])", v)
+        return [Table(x, self.file, f"{self.path(key)}[{i}]") for i, x in enumerate(v)]
+
+    def items(self):
+        """(name, Table) for every sub-table, marking all keys as used."""
+        for key in self.data:
+            yield key, self.table(key)
+
+    def done(self) -> None:
+        """Raise on keys that were never read: a misspelt option must not pass silently."""
+        unknown = sorted(set(self.data) - self._used)
+        if unknown:
+            raise self.error(unknown[0], f"unknown key (known here: {sorted(self._used)})",
+                             self.data[unknown[0]])
