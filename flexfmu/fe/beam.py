@@ -148,9 +148,10 @@ class BeamGroup:
         Returns
         -------
         dict with ``beam_stress``: ndarray, shape (E, 2, 3, m), [Pa]: for end 1 and 2,
-        the axial stress N/A and the bending stresses Mz cy/Iz and My cz/Iy at the
-        extreme fibres. The largest fibre stress is the sum of their magnitudes (for a
-        rectangle exactly, at a corner).
+        the terms N/A, Mz cy/Iz and My cz/Iy of the fibre stress
+        sigma(y, z) = N/A - Mz y/Iz + My z/Iy, with Mz = EIz v'' and My = -EIy w''.
+        The largest fibre stress is the sum of their magnitudes (at a corner of a
+        rectangle).
         """
         sec = self.section
         if sec.cy is None or sec.cz is None:

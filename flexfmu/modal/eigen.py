@@ -188,10 +188,12 @@ def rayleigh_ritz(K, M, v, rigid):
     orthonormalisation). Returns omega^2 (m,) ascending and M-orthonormal shapes (n, m),
     m = rank of v minus the rigid modes it contains.
     """
+    # unit M-norm columns first, so that what the rigid projection leaves of a rigid
+    # eigenvector is round-off and falls below the rank threshold
+    v = v / np.sqrt(np.einsum("ij,ij->j", v, M @ v))[None, :]
     if rigid.shape[1]:
         Mr = M @ rigid
         v = v - rigid @ np.linalg.solve(rigid.T @ Mr, Mr.T @ v)
-    v = v / np.sqrt(np.einsum("ij,ij->j", v, M @ v))[None, :]   # unit M-norm columns
     gram = v.T @ (M @ v)
     s, q = np.linalg.eigh(0.5 * (gram + gram.T))
     keep = s > 1e-10 * s.max()

@@ -1,0 +1,22 @@
+import numpy as np
+import pytest
+
+from flexfmu.fe import BeamSection, Material
+
+STEEL = Material(density=7700.0, youngs_modulus=207e9, poisson_ratio=0.3)
+
+
+@pytest.fixture
+def steel():
+    return STEEL
+
+
+@pytest.fixture
+def thin_section():
+    """Scene B section: 0.01 m along local y, 0.1 m along z (Iz = 8.3333e-9 m^4)."""
+    return BeamSection.rectangle(height_y=0.01, width_z=0.1)
+
+
+def loglog_slope(h, err):
+    """Least-squares slope of log(err) against log(h)."""
+    return float(np.polyfit(np.log(h), np.log(err), 1)[0])
