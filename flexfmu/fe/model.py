@@ -29,7 +29,8 @@ class FEModel:
     fixed : ndarray of bool, shape (n,)  DOFs held at zero by supports
     node_sets : mapping name -> ndarray of node indices
     elements : element groups of built-in models (for stress recovery); empty if imported
-    name, source : labels for reports and error messages
+    name, source : labels for reports and error messages (source: the file it was read
+        from; empty for built-in meshes, whose scene file names the location instead)
     """
 
     node_ids: np.ndarray
@@ -41,7 +42,7 @@ class FEModel:
     node_sets: Mapping[str, np.ndarray] = field(default_factory=dict)
     elements: tuple = ()
     name: str = "body"
-    source: str = "built-in"
+    source: str = ""
 
     def __post_init__(self):
         validate_model(self)

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..errors import InputError
 from .frames import node_dof_rotation, to_global
-from .material import Material
+from .material import Material, require_positive
 
 _XI = np.array([-1.0, 1.0, 1.0, -1.0])
 _ETA = np.array([-1.0, -1.0, 1.0, 1.0])
@@ -166,6 +166,9 @@ class ShellGroup:
     lumped: bool = False
 
     kind = "shell"
+
+    def __post_init__(self):
+        object.__setattr__(self, "thickness", require_positive(self.thickness, "thickness"))
 
     def element_matrices(self, coords):
         """Global-frame element stiffness and mass, each shape (E, 24, 24)."""

@@ -33,11 +33,11 @@ def solve_static(model: FEModel, load: np.ndarray) -> np.ndarray:
     try:
         lu = spla.splu(K)
     except RuntimeError as exc:
-        raise SolverError(f"{model.source}: stiffness is singular on the free DOFs ({exc}); "
+        raise SolverError(f"{model.source or model.name}: stiffness is singular on the free DOFs ({exc}); "
                           "the supports do not stop every rigid-body motion") from None
     u = np.zeros(model.n_dof)
     u[free] = lu.solve(f[free])
     if not np.all(np.isfinite(u)):
-        raise SolverError(f"{model.source}: static solution is not finite; the stiffness is "
+        raise SolverError(f"{model.source or model.name}: static solution is not finite; the stiffness is "
                           "singular on the free DOFs (a mechanism or missing support)")
     return u

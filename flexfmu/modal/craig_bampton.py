@@ -16,7 +16,7 @@ import scipy.sparse.linalg as spla
 from ..errors import InputError
 from ..fe.model import FEModel
 from .eigen import (Modes, check_mass_positive_definite, lowest_modes, normal_modes,
-                    rayleigh_ritz, rigid_modes_under_supports, _dof_label)
+                    rayleigh_ritz, rigid_body_modes, _dof_label)
 
 
 def craig_bampton(model: FEModel, interface_nodes, n_modes: int | None = 10, *,
@@ -62,7 +62,7 @@ def craig_bampton(model: FEModel, interface_nodes, n_modes: int | None = 10, *,
                                   max_frequency_hz, model.source)
     basis = np.hstack([constraint, np.zeros((K.shape[0], fixed_modes.shape[1]))])
     basis[i, b.size:] = fixed_modes
-    rigid = rigid_modes_under_supports(model)[free]
+    rigid = rigid_body_modes(model)
     omega2, shapes = rayleigh_ritz(K, M, basis, rigid)
     full = np.zeros((model.n_dof, omega2.size))
     full[free] = shapes

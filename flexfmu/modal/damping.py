@@ -19,12 +19,12 @@ class Damping:
 
     def __post_init__(self):
         if not (np.isfinite(self.beta) and self.beta >= 0):
-            raise InputError("must be finite and >= 0", field="damping.beta", value=self.beta)
+            raise InputError("must be finite and >= 0", field="beta", value=self.beta)
         r = tuple(float(x) for x in np.atleast_1d(self.ratio))
         if any(not (np.isfinite(x) and 0 <= x < 1) for x in r):
-            raise InputError("each ratio must lie in [0, 1)", field="damping.ratio", value=r)
+            raise InputError("each ratio must lie in [0, 1)", field="ratio", value=r)
         if self.beta and r:
-            raise InputError("give beta or ratio, not both", field="damping", value=(self.beta, r))
+            raise InputError("give beta or ratio, not both", field="beta, ratio", value=(self.beta, r))
         object.__setattr__(self, "ratio", r)
 
     def matrix(self, omega2: np.ndarray) -> np.ndarray:
@@ -32,7 +32,7 @@ class Damping:
         if self.ratio:
             if len(self.ratio) not in (1, omega2.size):
                 raise InputError(f"{len(self.ratio)} damping ratios for {omega2.size} modes",
-                                 field="damping.ratio", value=self.ratio)
+                                 field="ratio", value=self.ratio)
             zeta = np.broadcast_to(np.asarray(self.ratio), omega2.shape)
             return np.diag(2.0 * zeta * np.sqrt(np.maximum(omega2, 0.0)))
         return np.diag(self.beta * omega2)

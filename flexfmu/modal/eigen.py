@@ -19,6 +19,7 @@ from ..fe.model import DOF_NAMES, FEModel
 
 DENSE_LIMIT = 1500          # free DOFs up to which LAPACK on dense matrices is used
 MECHANISM_TOL = 1e-12       # eigenvalue / typical diag(K)/diag(M) below this: zero-energy
+RIGID_TOL = 1e-8            # |K R| / |K| below this: a rigid motion is strain-free
 
 
 def rigid_body_vectors(model: FEModel, about=None) -> np.ndarray:
@@ -42,17 +43,26 @@ def rigid_body_vectors(model: FEModel, about=None) -> np.ndarray:
     return R
 
 
-def rigid_modes_under_supports(model: FEModel) -> np.ndarray:
-    """Orthonormal basis (n, r) of the rigid-body motions the supports leave free."""
-    R = rigid_body_vectors(model)
+def rigid_body_modes(model: FEModel) -> np.ndarray:
+    """Orthonormal basis (n_free, r) of the rigid-body modes on the free DOFs.
+
+    A rigid motion counts only where the stiffness leaves it strain-free: K_ff R c = 0.
+    That one test covers supports, DOFs an export left out (which act as fixed) and
+    nodes without rotational DOFs, without trusting a support mask.
+    """
+    free = model.free
+    R = rigid_body_vectors(model)[free]
     scale = max(float(np.ptp(model.coords, axis=0).max()), 1e-12)
     R[:, 3:] /= scale                                     # balance rotations and translations
-    null = sla.null_space(R[model.fixed], rcond=1e-9) if model.fixed.any() else np.eye(6)
-    basis = R @ null
-    if basis.shape[1] == 0:
-        return basis
-    u, s, _ = np.linalg.svd(basis, full_matrices=False)
-    return u[:, s > 1e-9 * s.max()]
+    u, s, _ = np.linalg.svd(R, full_matrices=False)
+    Q = u[:, s > 1e-9 * s.max()] if s.size and s.max() > 0 else u[:, :0]
+    K = model.stiffness[free][:, free]
+    norm = float(abs(K).sum(axis=1).max()) if K.nnz else 0.0
+    if Q.shape[1] == 0 or norm == 0.0:
+        return Q
+    _, s, vt = np.linalg.svd(K @ Q, full_matrices=True)
+    s = np.concatenate([s, np.zeros(Q.shape[1] - s.size)])
+    return Q @ vt[s <= RIGID_TOL * norm].T
 
 
 @dataclass(frozen=True)
@@ -134,7 +144,7 @@ def normal_modes(model: FEModel, n_modes: int | None = 10, *,
     K = model.stiffness[free][:, free]
     M = model.mass[free][:, free]
     check_mass_positive_definite(M, model.source, _dof_label(model, free))
-    rigid = rigid_modes_under_supports(model)[free]
+    rigid = rigid_body_modes(model)
     omega2, shapes = lowest_modes(K, M, rigid, n_modes, max_frequency_hz, model.source)
     full = np.zeros((model.n_dof, omega2.size))
     full[free] = shapes

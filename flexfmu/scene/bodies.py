@@ -28,7 +28,9 @@ def located(table: Table, key: str = ""):
     except InputError as exc:
         if exc.where:
             raise
-        field = table.path(key) + (f".{exc.field}" if exc.field else "") if key else exc.field
+        # a named key already locates the error; otherwise the error's own field is a
+        # key of this table
+        field = table.path(key) if key else table.path(exc.field) if exc.field else table.prefix
         raise InputError(exc.reason, where=table.file, field=field, value=exc.value) from None
 
 

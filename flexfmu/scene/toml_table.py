@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import difflib
 import math
 import tomllib
 from pathlib import Path
@@ -43,7 +44,9 @@ class Table:
         self._used.add(key)
         if key not in self.data:
             if default is _MISSING:
-                raise self.error(key, "required key is missing")
+                near = difflib.get_close_matches(key, [k for k in self.data if k not in self._used], 1)
+                hint = f" (is {near[0]!r} a misspelling of it?)" if near else ""
+                raise self.error(key, "required key is missing" + hint)
             return default
         return self.data[key]
 
