@@ -153,15 +153,12 @@ def test_invariants_of_plate_against_independent_route(steel):
     # q-dependence: compare J(q) assembled directly with the invariant expansion
     from flexfmu.modal.invariants import rotation_field
     q = np.array([1e-3, -2e-3, 5e-4])
-    shape = np.zeros((plate.n_dof, 3))
-    rows = plate.dof_table
     disp = body.modes_t @ q                                          # (N, 3)
     R = rigid_body_vectors(plate, about=np.zeros(3))[:, 3:] + rotation_field(plate, disp[:, :, None])[:, :, 0]
     direct = R.T @ plate.mass @ R
     expanded = inv.inertia + np.einsum("k,kij->ij", q, inv.inertia_q + inv.inertia_q.transpose(0, 2, 1)) \
         + np.einsum("k,l,klij->ij", q, q, inv.inertia_qq)
     assert np.allclose(direct, expanded, rtol=1e-12, atol=1e-12 * np.abs(direct).max())
-    del shape, rows
 
 
 def test_damping_matrices():

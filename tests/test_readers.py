@@ -40,14 +40,11 @@ def test_full_file_constraints_and_nodes():
     assert model.fixed.sum() == len(full.const) == 63
     assert model.n_nodes == 321 and model.n_dof == 963
     assert np.all(model.coords[model.dofs[model.fixed, 0], 2] == 0.0)   # the clamped face
-    # rigid motions are null vectors of K away from the supports: the coordinates sit
-    # on the right nodes (a shuffle of them does not pass)
+    # rigid motions are null vectors of K away from the supports (the constrained face
+    # z = 0 and the elements touching it): the coordinates sit on the right nodes, and a
+    # shuffle of them does not pass
     K = model.stiffness
-    touching = np.unique(model.dofs[model.fixed, 0])
-    rows = ~np.isin(model.dofs[:, 0], touching) & ~model.fixed
-    conn = abs(K[:, model.fixed]).sum(axis=1).A1 > 0   # zeroed columns: use geometry instead
-    near = np.isin(model.dofs[:, 0], np.flatnonzero(model.coords[:, 2] <= 0.5))
-    rows &= ~near & ~conn
+    rows = ~model.fixed & (model.coords[model.dofs[:, 0], 2] > 0.5)
     R = rigid_body_vectors(model)
     scale = abs(K).max() * np.abs(model.coords).max()
     assert rows.sum() > 500

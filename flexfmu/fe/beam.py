@@ -24,12 +24,15 @@ _AXIAL = [0, 6]
 _TORSION = [3, 9]
 
 
+# In the three tables below, "0 * L" (c) broadcasts a constant entry over the E elements.
+
 def _bending_stiffness(L, s):
     """EI-free Hermite bending stiffness times L^3, shape (E, 4, 4)."""
     a = s * L
-    return np.array([[12 + 0 * L, 6 * a, -12 + 0 * L, 6 * a],
+    c = 0 * L
+    return np.array([[12 + c, 6 * a, -12 + c, 6 * a],
                      [6 * a, 4 * L**2, -6 * a, 2 * L**2],
-                     [-12 + 0 * L, -6 * a, 12 + 0 * L, -6 * a],
+                     [-12 + c, -6 * a, 12 + c, -6 * a],
                      [6 * a, 2 * L**2, -6 * a, 4 * L**2]]).transpose(2, 0, 1)
 
 

@@ -30,7 +30,7 @@ def beam_frames(p1: np.ndarray, p2: np.ndarray, orientation: np.ndarray):
     v = np.broadcast_to(np.asarray(orientation, float), ex.shape)
     ez = np.cross(ex, v)
     nz = np.linalg.norm(ez, axis=1)
-    if np.any(nz < 1e-8 * np.linalg.norm(v, axis=1)) or np.any(nz == 0.0):
+    if np.any(nz <= 1e-8 * np.linalg.norm(v, axis=1)):
         raise InputError("orientation vector is parallel to the beam axis", field="orientation",
                          value=np.asarray(orientation).tolist())
     ez /= nz[:, None]

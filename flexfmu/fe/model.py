@@ -91,9 +91,6 @@ class FEModel:
     def with_fixed(self, fixed: np.ndarray) -> "FEModel":
         return dataclasses.replace(self, fixed=np.asarray(fixed, bool))
 
-    def with_node_sets(self, **sets) -> "FEModel":
-        return dataclasses.replace(self, node_sets={**self.node_sets, **sets})
-
 
 def _check_matrix(mat, label: str, n: int, where: str):
     if mat.shape != (n, n):

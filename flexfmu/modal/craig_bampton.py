@@ -16,7 +16,7 @@ import scipy.sparse.linalg as spla
 from ..errors import InputError
 from ..fe.model import FEModel
 from .eigen import (Modes, check_mass_positive_definite, lowest_modes, normal_modes,
-                    rayleigh_ritz, rigid_body_modes, _dof_label)
+                    rayleigh_ritz, rigid_body_modes, dof_label)
 
 
 def craig_bampton(model: FEModel, interface_nodes, n_modes: int | None = 10, *,
@@ -47,7 +47,7 @@ def craig_bampton(model: FEModel, interface_nodes, n_modes: int | None = 10, *,
     i = np.flatnonzero(~is_boundary[free])
     K = model.stiffness[free][:, free].tocsr()
     M = model.mass[free][:, free].tocsr()
-    check_mass_positive_definite(M, model.source, _dof_label(model, free))
+    check_mass_positive_definite(M, model.source, dof_label(model, free))
     Kii = K[i][:, i].tocsc()
     try:
         lu = spla.splu(Kii)
@@ -59,7 +59,7 @@ def craig_bampton(model: FEModel, interface_nodes, n_modes: int | None = 10, *,
     constraint[b, np.arange(b.size)] = 1.0
     constraint[i] = -lu.solve(K[i][:, b].toarray())
     _, fixed_modes = lowest_modes(Kii, M[i][:, i], np.zeros((i.size, 0)), n_modes,
-                                  max_frequency_hz, model.source)
+                                  max_frequency_hz, model.source or model.name)
     basis = np.hstack([constraint, np.zeros((K.shape[0], fixed_modes.shape[1]))])
     basis[i, b.size:] = fixed_modes
     rigid = rigid_body_modes(model)

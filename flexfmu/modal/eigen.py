@@ -108,7 +108,7 @@ def check_mass_positive_definite(M: sp.spmatrix, where: str, labels) -> None:
                          field=f"mass at {labels(row)}", value=float(d.min()))
 
 
-def _dof_label(model: FEModel, free: np.ndarray):
+def dof_label(model: FEModel, free: np.ndarray):
     def label(i):
         node, comp = model.dofs[free[i]]
         return f"node {model.node_ids[node]} {DOF_NAMES[comp]}"
@@ -143,9 +143,10 @@ def normal_modes(model: FEModel, n_modes: int | None = 10, *,
     free = model.free
     K = model.stiffness[free][:, free]
     M = model.mass[free][:, free]
-    check_mass_positive_definite(M, model.source, _dof_label(model, free))
+    check_mass_positive_definite(M, model.source, dof_label(model, free))
     rigid = rigid_body_modes(model)
-    omega2, shapes = lowest_modes(K, M, rigid, n_modes, max_frequency_hz, model.source)
+    omega2, shapes = lowest_modes(K, M, rigid, n_modes, max_frequency_hz,
+                                  model.source or model.name)
     full = np.zeros((model.n_dof, omega2.size))
     full[free] = shapes
     return Modes(omega2=omega2, shapes=full, n_rigid=rigid.shape[1])
