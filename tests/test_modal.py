@@ -239,3 +239,14 @@ def test_cache_computes_once(beam, tmp_path, monkeypatch):
     assert len(calls) == 1 and np.array_equal(first.modes_t, second.modes_t)
     reduce_cached(beam, Reduction(n_modes=4), cache_dir=tmp_path)
     assert len(calls) == 2 and len(list(tmp_path.glob("*.npz"))) == 2
+
+
+def test_no_dense_square_matrices_on_large_models(steel):
+    """Modes of a 5766-DOF plate stay far below one dense n x n array (266 MB)."""
+    import tracemalloc
+    plate = rectangular_plate([0, 0, 0], [1, 1], [30, 30], 0.01, steel)
+    tracemalloc.start()
+    normal_modes(plate, 5)                                  # free: rigid-body modes deflated
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 0.25 * 8 * plate.n_dof**2

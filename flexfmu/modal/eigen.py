@@ -60,9 +60,9 @@ def rigid_body_modes(model: FEModel) -> np.ndarray:
     norm = float(abs(K).sum(axis=1).max()) if K.nnz else 0.0
     if Q.shape[1] == 0 or norm == 0.0:
         return Q
-    _, s, vt = np.linalg.svd(K @ Q, full_matrices=True)
-    s = np.concatenate([s, np.zeros(Q.shape[1] - s.size)])
-    return Q @ vt[s <= RIGID_TOL * norm].T
+    # right singular vectors of K Q (r x r) from its small Gram matrix
+    s2, vecs = np.linalg.eigh((K @ Q).T @ (K @ Q))
+    return Q @ vecs[:, np.sqrt(np.maximum(s2, 0.0)) <= RIGID_TOL * norm]
 
 
 @dataclass(frozen=True)
