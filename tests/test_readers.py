@@ -133,25 +133,19 @@ def test_text_exports_round_trip(steel, tmp_path, fmt, read):
     assert np.allclose(modes.frequencies_hz, f_ref, rtol=1e-8)
 
 
-def test_mapping_and_nlist_errors(tmp_path):
-    bad = tmp_path / "bad.mapping"
-    bad.write_text(" Matrix Eqn Node DOF\n 1 1 UX\n 2 1 TEMP\n")
-    with pytest.raises(InputError, match=r"bad.mapping:3.*TEMP"):
-        read_mapping(bad)
-    gap = tmp_path / "gap.mapping"
-    gap.write_text(" 1 1 UX\n 3 1 UY\n")
-    with pytest.raises(InputError, match="1..n"):
-        read_mapping(gap)
-    nan = tmp_path / "nan.lis"
-    nan.write_text("    NODE   X   Y   Z\n  1  0.0 0.0 0.0\n  2  nan 0.0 0.0\n")
-    with pytest.raises(InputError, match=r"nan.lis:3"):
-        read_nlist(nan)
-    twice = tmp_path / "twice.lis"
-    twice.write_text("  1 0 0 0\n  1 1 0 0\n")
-    with pytest.raises(InputError, match="node listed twice"):
-        read_nlist(twice)
-    with pytest.raises(InputError, match="file not found"):
-        read_nlist(tmp_path / "missing.lis")
+@pytest.mark.parametrize("read, name, text, message", [
+    (read_mapping, "bad.mapping", " Matrix Eqn Node DOF\n 1 1 UX\n 2 1 TEMP\n", r"bad.mapping:3.*TEMP"),
+    (read_mapping, "gap.mapping", " 1 1 UX\n 3 1 UY\n", "1..n"),
+    (read_nlist, "nan.lis", "    NODE   X   Y   Z\n  1  0.0 0.0 0.0\n  2  nan 0.0 0.0\n", r"nan.lis:3"),
+    (read_nlist, "twice.lis", "  1 0 0 0\n  1 1 0 0\n", "node listed twice"),
+    (read_nlist, "missing.lis", None, "missing.lis: file not found"),
+])
+def test_mapping_and_nlist_errors(tmp_path, read, name, text, message):
+    path = tmp_path / name
+    if text is not None:
+        path.write_text(text)
+    with pytest.raises(InputError, match=message):
+        read(path)
 
 
 def test_size_mismatch_and_nan_matrix(steel, tmp_path):
