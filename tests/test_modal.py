@@ -145,6 +145,9 @@ def test_invariants_of_plate_against_independent_route(steel):
     c = np.array([0.2 + a / 2, -0.1 + b / 2, 0.05])
     assert inv.mass == pytest.approx(m, rel=1e-12)
     assert np.allclose(inv.centre_of_mass, c, rtol=1e-12)
+    S = inv.first_moment                     # T^T M R0 = -skew(S0): two routes agree
+    assert np.allclose(inv.translation_rotation,
+                       -np.array([[0, -S[2], S[1]], [S[2], 0, -S[0]], [-S[1], S[0], 0]]), rtol=1e-12)
     Jc = m / 12 * np.diag([b**2 + h**2, a**2 + h**2, a**2 + b**2])     # solid thin plate
     J_origin = Jc + m * (c @ c * np.eye(3) - np.outer(c, c))
     # the drilling rotation carries rho h^3/12 of inertia, which a solid plate lacks

@@ -12,12 +12,14 @@ modes, and R1_k the rotation field of mode k (translation DOFs e_i x phi_k, rota
 
     mass          m        = tr(T^T M T) / 3
     first moment  S0       = T^T M x                (x: node positions; m * centre of mass)
+    translation-rotation   A0 = T^T M R0            (equals -skew(S0) in the continuum)
     inertia       J0       = R0^T M R0              (about the body origin)
     coupling      St       = T^T M Phi,  Sr = R0^T M Phi
     q-dependent   A_k      = T^T M R1_k,  B_k = R0^T M R1_k,
                   C_kl     = R1_k^T M R1_l,  D_k = R1_k^T M Phi
 
-so S(q) = S0 + St q, J(q) = J0 + sum_k q_k (B_k + B_k^T) + sum_kl q_k q_l C_kl.
+so S(q) = S0 + St q, T^T M R(q) = A0 + sum_k q_k A_k and
+J(q) = J0 + sum_k q_k (B_k + B_k^T) + sum_kl q_k q_l C_kl.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ class Invariants:
 
     mass: float
     first_moment: np.ndarray        # S0 (3,)
+    translation_rotation: np.ndarray  # A0 (3, 3)
     inertia: np.ndarray             # J0 (3, 3)
     translation_coupling: np.ndarray  # St (3, m)
     rotation_coupling: np.ndarray     # Sr (3, m)
@@ -102,6 +105,7 @@ def inertia_invariants(model: FEModel, modes: np.ndarray) -> Invariants:
     return Invariants(
         mass=float(np.trace(T.T @ MT) / 3.0),
         first_moment=MT.T @ positions,
+        translation_rotation=MT.T @ R0,
         inertia=R0.T @ MR0,
         translation_coupling=MT.T @ modes,
         rotation_coupling=MR0.T @ modes,

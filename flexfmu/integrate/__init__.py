@@ -1,0 +1,1 @@
+"""Time integration of the multibody DAE behind one interface."""

@@ -1,0 +1,161 @@
+"""Bodies of the floating frame of reference formulation.
+
+A body has a reference frame (position r, rotation matrix A) and m modal coordinates a;
+a rigid body is the case m = 0. Velocities are w = [r_dot (global), omega (body axes),
+a_dot]. The kinetic energy is exactly that of the reduced FE mass (see
+:mod:`flexfmu.modal.invariants`):
+
+    T = 1/2 wb^T Mb(a) wb,   wb = [A^T r_dot, omega, a_dot],
+    Mb = [[m I,      Mvw(a),   St ],
+          [Mvw^T,    J(a),     Mwa(a)],
+          [St^T,     Mwa^T,    I  ]],
+    Mvw(a) = A0 + sum_k a_k A_k,   Mwa(a) = Sr + sum_k a_k D_k.
+
+Equations of motion: Kirchhoff's equations for the frame and Lagrange's for a
+(e.g. Lamb, Hydrodynamics, art. 124; Shabana, Dynamics of Multibody Systems, ch. 5):
+
+    d/dt(dT/dvb) + omega x dT/dvb = Fb
+    d/dt(dT/domega) + omega x dT/domega + vb x dT/dvb = Mb_O
+    d/dt(dT/da_dot) - dT/da = Qa - K a - D a_dot
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..modal.invariants import Invariants
+from ..modal.reduced_body import ReducedBody
+
+
+@dataclass(frozen=True, eq=False)
+class BodyModel:
+    """Constant data of one body.
+
+    Attributes
+    ----------
+    name : str
+    inv : Invariants of the body about its frame origin
+    stiffness, damping : modal K (m,) diagonal and D (m, m)
+    reduced : the ReducedBody of a flexible body (node shapes), None for a rigid body
+    grounded : the frame is fixed to ground (a structure with its own supports)
+    """
+
+    name: str
+    inv: Invariants
+    stiffness: np.ndarray
+    damping: np.ndarray
+    reduced: ReducedBody | None = None
+    grounded: bool = False
+
+    @property
+    def n_modes(self) -> int:
+        return self.stiffness.size
+
+    @property
+    def n_dof(self) -> int:
+        """Velocity coordinates of the body: 6 + m, or m when grounded."""
+        return self.n_modes + (0 if self.grounded else 6)
+
+    @classmethod
+    def rigid(cls, name: str, mass: float, inertia: np.ndarray) -> "BodyModel":
+        """Rigid body with its frame at the centre of mass, ``inertia`` (3, 3) about it."""
+        z3 = np.zeros((3, 0))
+        inv = Invariants(mass=float(mass), first_moment=np.zeros(3),
+                         translation_rotation=np.zeros((3, 3)), inertia=np.asarray(inertia, float),
+                         translation_coupling=z3, rotation_coupling=z3,
+                         first_moment_q=np.zeros((0, 3, 3)), inertia_q=np.zeros((0, 3, 3)),
+                         inertia_qq=np.zeros((0, 0, 3, 3)), rotation_coupling_q=np.zeros((0, 3, 0)))
+        return cls(name, inv, np.zeros(0), np.zeros((0, 0)))
+
+    @classmethod
+    def flexible(cls, body: ReducedBody, *, grounded: bool = False) -> "BodyModel":
+        return cls(body.name, body.invariants, body.stiffness, body.damping, body, grounded)
+
+    # --- mass blocks ------------------------------------------------------------------
+
+    def blocks(self, a: np.ndarray):
+        """Mvw (3, 3), J (3, 3), Mwa (3, m) and dJ/da_k (m, 3, 3) at modal coordinates a."""
+        inv = self.inv
+        Mvw = inv.translation_rotation + np.einsum("k,kij->ij", a, inv.first_moment_q)
+        Bsym = inv.inertia_q + inv.inertia_q.transpose(0, 2, 1)
+        Csym = inv.inertia_qq + inv.inertia_qq.transpose(1, 0, 2, 3)
+        dJ = Bsym + np.einsum("l,klij->kij", a, Csym)
+        J = inv.inertia + np.einsum("k,kij->ij", a, Bsym + 0.5 * np.einsum("l,klij->kij", a, Csym))
+        Mwa = inv.rotation_coupling + np.einsum("k,kil->il", a, inv.rotation_coupling_q)
+        return Mvw, J, Mwa, dJ
+
+    def mass_matrix(self, A: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """Mass matrix (n_dof, n_dof) for the velocities w = [r_dot, omega, a_dot]."""
+        m = self.n_modes
+        if self.grounded:
+            return np.eye(m)
+        Mvw, J, Mwa, _ = self.blocks(a)
+        St = self.inv.translation_coupling
+        M = np.zeros((6 + m, 6 + m))
+        M[:3, :3] = self.inv.mass * np.eye(3)
+        M[:3, 3:6] = A @ Mvw
+        M[:3, 6:] = A @ St
+        M[3:6, 3:6] = J
+        M[3:6, 6:] = Mwa
+        M[6:, 6:] = np.eye(m)
+        M[3:, :3] = M[:3, 3:].T
+        M[6:, 3:6] = Mwa.T
+        return M
+
+    def inertia_forces(self, A: np.ndarray, a: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """Quadratic velocity terms h (n_dof,) with M w_dot + h = generalized forces."""
+        m = self.n_modes
+        if self.grounded:
+            return np.zeros(m)
+        inv = self.inv
+        Mvw, J, Mwa, dJ = self.blocks(a)
+        St = inv.translation_coupling
+        rd, om, ad = w[:3], w[3:6], w[6:]
+        vb = A.T @ rd
+        Mvw_dot = np.einsum("k,kij->ij", ad, inv.first_moment_q)
+        J_dot = np.einsum("k,kij->ij", ad, dJ)
+        Mwa_dot = np.einsum("k,kil->il", ad, inv.rotation_coupling_q)
+        p_v_rot = Mvw @ om + St @ ad                     # dT/dvb without the m vb part
+        p_w = Mvw.T @ vb + J @ om + Mwa @ ad
+        dT_da = (np.einsum("i,kij,j->k", vb, inv.first_moment_q, om)
+                 + 0.5 * np.einsum("i,kij,j->k", om, dJ, om)
+                 + np.einsum("i,kil,l->k", om, inv.rotation_coupling_q, ad))
+        h = np.empty(6 + m)
+        h[:3] = A @ (Mvw_dot @ om + np.cross(om, p_v_rot))
+        h[3:6] = (-Mvw.T @ np.cross(om, vb) + Mvw_dot.T @ vb + J_dot @ om + Mwa_dot @ ad
+                  + np.cross(om, p_w) + np.cross(vb, p_v_rot))
+        h[6:] = -St.T @ np.cross(om, vb) + Mwa_dot.T @ om - dT_da
+        return h
+
+    def kinetic_energy(self, A, a, w) -> float:
+        return 0.5 * float(w @ self.mass_matrix(A, a) @ w)
+
+    # --- gravity and elastic forces ---------------------------------------------------
+
+    def first_moment(self, a: np.ndarray) -> np.ndarray:
+        """S(a) = S0 + St a [kg m], body axes."""
+        return self.inv.first_moment + self.inv.translation_coupling @ a
+
+    def gravity_forces(self, r, A, a, g) -> np.ndarray:
+        """Generalized gravity from V = -g . (m r + A S(a))."""
+        m = self.n_modes
+        gb = A.T @ g
+        if self.grounded:
+            return self.inv.translation_coupling.T @ gb
+        f = np.empty(6 + m)
+        f[:3] = self.inv.mass * g
+        f[3:6] = np.cross(self.first_moment(a), gb)
+        f[6:] = self.inv.translation_coupling.T @ gb
+        return f
+
+    def gravity_potential(self, r, A, a, g) -> float:
+        return -float(g @ (self.inv.mass * r + A @ self.first_moment(a)))
+
+    def elastic_forces(self, a, ad) -> np.ndarray:
+        """-K a - D a_dot on the modal rows."""
+        return -self.stiffness * a - self.damping @ ad
+
+    def elastic_energy(self, a) -> float:
+        return 0.5 * float(a @ (self.stiffness * a))

@@ -1,0 +1,38 @@
+"""Rotation utilities on SO(3)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """Cross-product matrix: skew(a) @ b = a x b."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def expm_so3(theta: np.ndarray) -> np.ndarray:
+    """Rotation matrix exp(skew(theta)) by Rodrigues' formula (series near 0)."""
+    t2 = float(theta @ theta)
+    S = skew(theta)
+    if t2 < 1e-12:
+        a, b = 1.0 - t2 / 6.0, 0.5 - t2 / 24.0
+    else:
+        t = np.sqrt(t2)
+        a, b = np.sin(t) / t, (1.0 - np.cos(t)) / t2
+    return np.eye(3) + a * S + b * (S @ S)
+
+
+def orthonormalize(A: np.ndarray) -> np.ndarray:
+    """Nearest rotation matrix (polar decomposition), to stop round-off drift."""
+    u, _, vt = np.linalg.svd(A)
+    return u @ vt
+
+
+def frame_from_axis(axis) -> np.ndarray:
+    """Rotation matrix whose third column is the unit ``axis``."""
+    z = np.asarray(axis, float)
+    z = z / np.linalg.norm(z)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])

@@ -1,0 +1,152 @@
+"""The multibody system: bodies, markers, joints, loads; the DAE of paper eq. 14
+
+    M(q) w_dot + h(q, w) = Q(q, w, t) - Phi_q^T lambda,     Phi(q) = 0,
+
+with q = (r, A, a) per body on the Lie group R^3 x SO(3) x R^m and w = (r_dot, omega, a_dot).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .body import BodyModel
+from .joints import Joint, n_equations, primitives
+from .markers import Marker, evaluate
+from .rotations import expm_so3
+
+
+@dataclass
+class Configuration:
+    """Positions of all bodies: r (nb, 3), A (nb, 3, 3), a (list of (m_b,))."""
+
+    r: np.ndarray
+    A: np.ndarray
+    a: list
+
+    def copy(self) -> "Configuration":
+        return Configuration(self.r.copy(), self.A.copy(), [x.copy() for x in self.a])
+
+
+@dataclass
+class System:
+    bodies: list[BodyModel]
+    markers: list[Marker] = field(default_factory=list)
+    joints: list[Joint] = field(default_factory=list)
+    loads: list = field(default_factory=list)
+    gravity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    def __post_init__(self):
+        sizes = [b.n_dof for b in self.bodies]
+        self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+        self.n = int(self.offsets[-1])
+        self.n_constraints = sum(n_equations(j.kind) for j in self.joints)
+        self.active_rows = np.arange(self.n_constraints)   # reduced by redundancy removal
+
+    # --- configuration ----------------------------------------------------------------
+
+    def initial_configuration(self, positions=None) -> Configuration:
+        """Frames at ``positions`` (nb, 3) (default: origin), identity rotations, a = 0."""
+        nb = len(self.bodies)
+        r = np.zeros((nb, 3)) if positions is None else np.asarray(positions, float).copy()
+        return Configuration(r, np.tile(np.eye(3), (nb, 1, 1)),
+                             [np.zeros(b.n_modes) for b in self.bodies])
+
+    def body_slice(self, b: int) -> slice:
+        return slice(self.offsets[b], self.offsets[b + 1])
+
+    def retract(self, q: Configuration, dq: np.ndarray) -> Configuration:
+        """q composed with the increment dq (n,): r + dr, A exp(dtheta), a + da."""
+        out = q.copy()
+        for b, body in enumerate(self.bodies):
+            d = dq[self.body_slice(b)]
+            if body.grounded:
+                out.a[b] = q.a[b] + d
+                continue
+            out.r[b] = q.r[b] + d[:3]
+            out.A[b] = q.A[b] @ expm_so3(d[3:6])
+            out.a[b] = q.a[b] + d[6:]
+        return out
+
+    # --- kinematics -------------------------------------------------------------------
+
+    def marker_states(self, q: Configuration):
+        out = []
+        for mk in self.markers:
+            if mk.body < 0:
+                out.append(evaluate(mk, None, None, None, None))
+            else:
+                b = mk.body
+                out.append(evaluate(mk, self.bodies[b], q.r[b], q.A[b], q.a[b]))
+        return out
+
+    def marker_velocity_blocks(self, w: np.ndarray):
+        """Velocity coordinates of each marker's body (empty on ground)."""
+        return [w[self.body_slice(mk.body)] if mk.body >= 0 else np.zeros(0) for mk in self.markers]
+
+    def constraints(self, q: Configuration, states=None):
+        """Phi (nc,) and its Jacobian Phi_q (nc, n), all joint equations."""
+        states = self.marker_states(q) if states is None else states
+        phi = np.zeros(self.n_constraints)
+        J = np.zeros((self.n_constraints, self.n))
+        row = 0
+        for joint in self.joints:
+            mi, mj = self.markers[joint.marker_i], self.markers[joint.marker_j]
+            for values, Ji, Jj in primitives(joint.kind, states[joint.marker_i], states[joint.marker_j]):
+                k = values.size
+                phi[row:row + k] = values
+                if mi.body >= 0:
+                    J[row:row + k, self.body_slice(mi.body)] += Ji
+                if mj.body >= 0:
+                    J[row:row + k, self.body_slice(mj.body)] += Jj
+                row += k
+        return phi[self.active_rows], J[self.active_rows]
+
+    # --- dynamics ---------------------------------------------------------------------
+
+    def mass_matrix(self, q: Configuration) -> np.ndarray:
+        M = np.zeros((self.n, self.n))
+        for b, body in enumerate(self.bodies):
+            s = self.body_slice(b)
+            M[s, s] = body.mass_matrix(q.A[b], q.a[b])
+        return M
+
+    def forces(self, q: Configuration, w: np.ndarray, t: float, inputs, states=None) -> np.ndarray:
+        """Q - h: applied, gravity, elastic and damping forces minus inertia terms."""
+        states = self.marker_states(q) if states is None else states
+        f = np.zeros(self.n)
+        for b, body in enumerate(self.bodies):
+            s = self.body_slice(b)
+            wb = w[s]
+            fb = body.gravity_forces(q.r[b], q.A[b], q.a[b], self.gravity) - \
+                body.inertia_forces(q.A[b], q.a[b], wb)
+            if body.n_modes:
+                fb[-body.n_modes:] += body.elastic_forces(q.a[b], wb[-body.n_modes:])
+            f[s] += fb
+
+        def add(marker_index, gen):
+            body = self.markers[marker_index].body
+            if body >= 0:
+                f[self.body_slice(body)] += gen
+
+        vel = None
+        for load in self.loads:
+            if hasattr(load, "apply_with_velocity"):
+                vel = self.marker_velocity_blocks(w) if vel is None else vel
+                load.apply_with_velocity(states, vel, add)
+            else:
+                load.apply(states, t, inputs, add)
+        return f
+
+    def energy(self, q: Configuration, w: np.ndarray) -> dict:
+        """Kinetic, gravitational and elastic energy [J] (and spring energy)."""
+        kin = grav = ela = 0.0
+        for b, body in enumerate(self.bodies):
+            wb = w[self.body_slice(b)]
+            kin += body.kinetic_energy(q.A[b], q.a[b], wb)
+            grav += body.gravity_potential(q.r[b], q.A[b], q.a[b], self.gravity)
+            ela += body.elastic_energy(q.a[b])
+        states = self.marker_states(q)
+        ela += sum(l.energy(states) for l in self.loads if hasattr(l, "energy"))
+        return {"kinetic": kin, "gravity": grav, "elastic": ela, "total": kin + grav + ela}

@@ -1,0 +1,103 @@
+"""Multibody dynamics: conservation, rigid limit, convergence order, constraints."""
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from flexfmu.fe import BeamSection, Material, straight_beam
+from flexfmu.integrate.generalized_alpha import GeneralizedAlpha
+from flexfmu.mbs.body import BodyModel
+from flexfmu.mbs.joints import Joint, JointKind
+from flexfmu.mbs.markers import Marker
+from flexfmu.mbs.system import System
+from flexfmu.modal.reduced_body import Reduction, reduce
+
+G = np.array([0.0, -9.81, 0.0])
+I3 = np.eye(3)
+L = 2.0
+SECTION = BeamSection.rectangle(height_y=0.1, width_z=0.01)
+
+
+def flexible_pendulum(E_scale=1.0, n_modes=4, elements=10):
+    """Scene P built directly: beam on a revolute joint at the root, 50 kg tip mass welded
+    to the tip node, no damping."""
+    mat = Material(7700.0, 207e9 * E_scale, 0.3)
+    fe = straight_beam([0, 0, 0], [L, 0, 0], elements, SECTION, mat)
+    beam = BodyModel.flexible(reduce(fe, Reduction(interface=(0, elements), n_modes=n_modes)))
+    tip = BodyModel.rigid("tip", 50.0, np.diag([0.05] * 3))
+    markers = [Marker(-1, np.zeros(3), I3), Marker(0, np.zeros(3), I3, node=0),
+               Marker(0, np.array([L, 0, 0]), I3, node=elements), Marker(1, np.zeros(3), I3)]
+    joints = [Joint("motor", JointKind.REVOLUTE, 0, 1), Joint("weld", JointKind.FIXED, 2, 3)]
+    system = System([beam, tip], markers, joints, gravity=G)
+    return system, system.initial_configuration([[0, 0, 0], [L, 0, 0]])
+
+
+def compound_pendulum_angle(times, rotary=True):
+    """Rigid beam + tip mass about the pin: J theta'' = -m g l_c cos(theta)."""
+    rho, A = 7700.0, SECTION.area
+    mb = rho * A * L
+    J = mb * L**2 / 3 + (rho * L * SECTION.iz if rotary else 0.0) + 50 * L**2 + 0.05
+    mgl = (mb * L / 2 + 50 * L) * 9.81
+    sol = solve_ivp(lambda t, y: [y[1], -mgl * np.cos(y[0]) / J], [0, times[-1]], [0, 0],
+                    t_eval=times, rtol=1e-12, atol=1e-12)
+    return sol.y[0]
+
+
+def run(system, q0, h, t_end, rho_inf=1.0, times=None):
+    integ = GeneralizedAlpha(system, q0, np.zeros(system.n), step=h, rho_inf=rho_inf)
+    out = []
+    for t in (times if times is not None else [t_end]):
+        integ.advance_to(t)
+        out.append(integ.get_state())
+    return integ, out
+
+
+def test_energy_is_conserved_and_its_error_converges():
+    system, q0 = flexible_pendulum()
+    drifts = []
+    for h in (1e-3, 5e-4):
+        integ, (end,) = run(system, q0, h, 0.5)
+        e0 = system.energy(q0, np.zeros(system.n))
+        e1 = system.energy(end.q, end.w)
+        scale = abs(e1["gravity"])
+        drifts.append(abs(e1["total"] - e0["total"]) / scale)
+        assert e1["elastic"] > 0 and e1["kinetic"] > 0.1 * scale     # the beam does swing and bend
+        assert np.abs(system.constraints(end.q)[0]).max() < 1e-9
+    assert drifts[0] < 1e-5
+    assert drifts[1] < drifts[0] / 3.0                                  # O(h^2) -> 0
+
+
+def test_rigid_limit_matches_compound_pendulum():
+    system, q0 = flexible_pendulum(E_scale=1e6)
+    times = np.linspace(0.0, 1.0, 6)
+    _, states = run(system, q0, 1e-3, 1.0, rho_inf=0.8, times=times)
+    tips = np.array([s.q.r[1] for s in states])
+    theta = compound_pendulum_angle(times)
+    ref = np.stack([L * np.cos(theta), L * np.sin(theta), 0 * theta], axis=1)
+    assert np.abs(tips - ref).max() < 2e-5
+    # leaving out the rotary inertia of the section would be seen
+    wrong = compound_pendulum_angle(times, rotary=False)
+    assert np.abs(L * np.sin(wrong) - tips[:, 1]).max() > 5 * np.abs(tips - ref).max()
+
+
+def test_second_order_convergence():
+    """Order from successive differences |y_h - y_h/2| at steps in the asymptotic range
+    (omega_max h < 1 for the highest retained mode)."""
+    system, q0 = flexible_pendulum(n_modes=2, elements=6)
+    tips = [run(system, q0, h, 0.3)[1][0].q.r[1] for h in (1e-3, 5e-4, 2.5e-4)]
+    d1, d2 = np.linalg.norm(tips[0] - tips[1]), np.linalg.norm(tips[1] - tips[2])
+    assert abs(np.log2(d1 / d2) - 2.0) < 0.3
+
+
+def test_state_round_trip_is_bit_identical():
+    system, q0 = flexible_pendulum(n_modes=2, elements=6)
+    integ = GeneralizedAlpha(system, q0, np.zeros(system.n), step=1e-3)
+    integ.advance_to(0.05)
+    saved = integ.get_state()
+    integ.advance_to(0.1)
+    first = integ.get_state()
+    integ.set_state(saved)
+    integ.advance_to(0.1)
+    second = integ.get_state()
+    assert np.array_equal(first.q.r, second.q.r) and np.array_equal(first.w, second.w)
+    assert np.array_equal(first.lam, second.lam)
