@@ -1,4 +1,4 @@
-"""Command line: ``flexfmu modes SOURCE`` (and more commands as the package grows)."""
+"""Command line: ``flexfmu modes SOURCE`` and ``flexfmu run SCENARIO --out DIR``."""
 
 from __future__ import annotations
 
@@ -44,6 +44,24 @@ def cmd_modes(args) -> int:
     return 0
 
 
+def cmd_run(args) -> int:
+    from .post.plots import plot_result
+    from .sim.run import simulate
+
+    source = Path(args.scenario)
+    scene = load_scene(source)
+    result = simulate(scene, progress=True)
+    csv_path = result.write_csv(args.out / f"{source.stem}.csv")
+    result.write_npz(args.out / f"{source.stem}.npz")
+    print(f"{scene.name}: {result.t.size} samples to {csv_path}")
+    for label in result.removed_constraints:
+        print(f"  redundant constraint removed: {label}")
+    if args.plot:
+        for p in plot_result(result, args.out):
+            print(f"  figure: {p}")
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="flexfmu",
@@ -61,6 +79,14 @@ def parser() -> argparse.ArgumentParser:
     m.add_argument("--nodes", type=Path, help="node coordinates for a .full file (.rst, .cdb or "
                    "NLIST text; default: a .rst or .cdb of the same name beside it)")
     m.set_defaults(func=cmd_modes)
+    r = sub.add_parser(
+        "run", help="simulate a scenario and write its sensors",
+        description="Simulate SCENARIO and write DIR/<stem>.csv (header t,<sensors>, one row "
+                    "per output instant) and DIR/<stem>.npz.")
+    r.add_argument("scenario", help="scenario file (.toml)")
+    r.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    r.add_argument("--plot", action="store_true", help="also write PNG figures")
+    r.set_defaults(func=cmd_run)
     return p
 
 

@@ -27,6 +27,7 @@ import numpy as np
 
 from ..modal.invariants import Invariants
 from ..modal.reduced_body import ReducedBody
+from .rotations import cross
 
 
 @dataclass(frozen=True, eq=False)
@@ -123,10 +124,10 @@ class BodyModel:
                  + 0.5 * np.einsum("i,kij,j->k", om, dJ, om)
                  + np.einsum("i,kil,l->k", om, inv.rotation_coupling_q, ad))
         h = np.empty(6 + m)
-        h[:3] = A @ (Mvw_dot @ om + np.cross(om, p_v_rot))
-        h[3:6] = (-Mvw.T @ np.cross(om, vb) + Mvw_dot.T @ vb + J_dot @ om + Mwa_dot @ ad
-                  + np.cross(om, p_w) + np.cross(vb, p_v_rot))
-        h[6:] = -St.T @ np.cross(om, vb) + Mwa_dot.T @ om - dT_da
+        h[:3] = A @ (Mvw_dot @ om + cross(om, p_v_rot))
+        h[3:6] = (-Mvw.T @ cross(om, vb) + Mvw_dot.T @ vb + J_dot @ om + Mwa_dot @ ad
+                  + cross(om, p_w) + cross(vb, p_v_rot))
+        h[6:] = -St.T @ cross(om, vb) + Mwa_dot.T @ om - dT_da
         return h
 
     def kinetic_energy(self, A, a, w) -> float:
@@ -146,7 +147,7 @@ class BodyModel:
             return self.inv.translation_coupling.T @ gb
         f = np.empty(6 + m)
         f[:3] = self.inv.mass * g
-        f[3:6] = np.cross(self.first_moment(a), gb)
+        f[3:6] = cross(self.first_moment(a), gb)
         f[6:] = self.inv.translation_coupling.T @ gb
         return f
 

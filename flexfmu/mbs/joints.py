@@ -61,9 +61,17 @@ def primitives(kind: JointKind, si, sj):
     raise ValueError(f"no constraint primitives for {kind}")
 
 
+_ROTATION_LOCKS = ["z_i.x_j", "z_i.y_j", "x_i.y_j"]
+EQUATIONS = {
+    JointKind.SPHERICAL: ["dx", "dy", "dz"],
+    JointKind.REVOLUTE: ["dx", "dy", "dz", "z_i.x_j", "z_i.y_j"],
+    JointKind.FIXED: ["dx", "dy", "dz"] + _ROTATION_LOCKS,
+    JointKind.PRISMATIC: ["x_i.d", "y_i.d"] + _ROTATION_LOCKS,
+}
+
+
 def n_equations(kind: JointKind) -> int:
-    return {JointKind.SPHERICAL: 3, JointKind.REVOLUTE: 5, JointKind.FIXED: 6,
-            JointKind.PRISMATIC: 5}[kind]
+    return len(EQUATIONS[kind])
 
 
 def revolute_angle(si, sj) -> float:

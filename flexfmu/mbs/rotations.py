@@ -10,6 +10,12 @@ def skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for 3-vectors (np.cross spends most of its time on axis handling)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
 def expm_so3(theta: np.ndarray) -> np.ndarray:
     """Rotation matrix exp(skew(theta)) by Rodrigues' formula (series near 0)."""
     t2 = float(theta @ theta)

@@ -43,6 +43,8 @@ class System:
         self.n = int(self.offsets[-1])
         self.n_constraints = sum(n_equations(j.kind) for j in self.joints)
         self.active_rows = np.arange(self.n_constraints)   # reduced by redundancy removal
+        self._ground_states = {i: evaluate(mk, None, None, None, None)
+                               for i, mk in enumerate(self.markers) if mk.body < 0}
 
     # --- configuration ----------------------------------------------------------------
 
@@ -72,14 +74,9 @@ class System:
     # --- kinematics -------------------------------------------------------------------
 
     def marker_states(self, q: Configuration):
-        out = []
-        for mk in self.markers:
-            if mk.body < 0:
-                out.append(evaluate(mk, None, None, None, None))
-            else:
-                b = mk.body
-                out.append(evaluate(mk, self.bodies[b], q.r[b], q.A[b], q.a[b]))
-        return out
+        return [self._ground_states[i] if mk.body < 0 else
+                evaluate(mk, self.bodies[mk.body], q.r[mk.body], q.A[mk.body], q.a[mk.body])
+                for i, mk in enumerate(self.markers)]
 
     def marker_velocity_blocks(self, w: np.ndarray):
         """Velocity coordinates of each marker's body (empty on ground)."""

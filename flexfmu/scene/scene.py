@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .bodies import FlexibleBody, RigidBody, read_body, read_material
+from .dynamics import (OutputSpec, PIDSpec, SolverSpec, read_controller, read_joint,
+                       read_load, read_output, read_sensor, read_solver)
 from .toml_table import read_toml
 
 
@@ -15,6 +17,14 @@ class Scene:
     description: str
     file: str
     bodies: dict = field(default_factory=dict)
+    gravity: tuple = (0.0, 0.0, 0.0)
+    joints: tuple = ()
+    loads: tuple = ()
+    inputs: dict = field(default_factory=dict)
+    sensors: tuple = ()
+    solver: SolverSpec = field(default_factory=SolverSpec)
+    output: OutputSpec | None = None
+    controller: PIDSpec | None = None
 
     @property
     def flexible_bodies(self) -> list[FlexibleBody]:
@@ -32,11 +42,59 @@ def load_scene(path) -> Scene:
     head = root.table("scene")
     name = head.string("name", path.stem)
     description = head.string("description", "")
+    gravity = tuple(head.numbers("gravity", [0.0, 0.0, 0.0], length=3))
     head.done()
     materials = {k: read_material(t) for k, t in root.table("materials", {}).items()}
     bodies_table = root.table("bodies")
     bodies = {k: read_body(t, k, materials, path.parent) for k, t in bodies_table.items()}
     if not bodies:
         raise bodies_table.error("", "a scene needs at least one body")
+    inputs_table = root.table("inputs", {})
+    inputs = {k: inputs_table.number(k) for k in list(inputs_table.data)}
+    scene = Scene(
+        name=name, description=description, file=str(path), bodies=bodies, gravity=gravity,
+        joints=tuple(read_joint(t) for t in root.tables("joints")),
+        loads=tuple(read_load(t) for t in root.tables("loads")),
+        inputs=inputs,
+        sensors=tuple(read_sensor(t) for t in root.tables("sensors")),
+        solver=read_solver(root.table("solver") if "solver" in root else None),
+        output=read_output(root.table("output")) if "output" in root else None,
+        controller=read_controller(root.table("controller")) if "controller" in root else None)
     root.done()
-    return Scene(name=name, description=description, file=str(path), bodies=bodies)
+    check_names(scene, root)
+    return scene
+
+
+def check_names(scene: Scene, root) -> None:
+    """Every name a joint, load, sensor or controller refers to must exist."""
+    bodies = set(scene.bodies) | {"ground"}
+    joints = {j.name for j in scene.joints}
+    sensors = [s.name for s in scene.sensors]
+    def need(ok, key, value, what):
+        if not ok:
+            raise root.error(key, f"no such {what}", value)
+    for j in scene.joints:
+        need(j.i.body in bodies, f"joints.{j.name}.body_i", j.i.body, "body")
+        need(j.j.body in bodies, f"joints.{j.name}.body_j", j.j.body, "body")
+    for l in scene.loads:
+        for att in (l.where, l.other):
+            if att is not None:
+                need(att.body in bodies, f"loads.{l.name}.body", att.body, "body")
+        if l.joint:
+            need(l.joint in joints, f"loads.{l.name}.joint", l.joint, "joint")
+        if hasattr(l.signal, "name") and isinstance(getattr(l.signal, "name"), str):
+            need(l.signal.name in scene.inputs, f"loads.{l.name}.signal.name", l.signal.name,
+                 "input (declare it under [inputs])")
+    for s in scene.sensors:
+        if s.where is not None:
+            need(s.where.body in bodies, f"sensors.{s.name}.body", s.where.body, "body")
+        if s.joint:
+            need(s.joint in joints, f"sensors.{s.name}.joint", s.joint, "joint")
+        if s.kind == "input":
+            need(s.signal in scene.inputs, f"sensors.{s.name}.input", s.signal, "input")
+    if len(set(sensors)) != len(sensors):
+        raise root.error("sensors", "sensor names must be unique", sensors)
+    c = scene.controller
+    if c is not None:
+        need(c.output in scene.inputs, "controller.output", c.output, "input")
+        need(c.sensor in sensors, "controller.sensor", c.sensor, "sensor")

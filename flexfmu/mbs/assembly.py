@@ -1,0 +1,54 @@
+"""Assembly analysis at t = 0: redundant constraints, consistent positions and velocities."""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg as sla
+
+from ..errors import SolverError
+from .joints import EQUATIONS
+from .system import Configuration, System
+
+
+def equation_labels(system: System) -> list[str]:
+    return [f"{j.name}.{eq}" for j in system.joints for eq in EQUATIONS[j.kind]]
+
+
+def remove_redundant(system: System, q: Configuration, *, tol: float = 1e-9) -> list[str]:
+    """Keep a maximal independent set of constraint equations (rank of Phi_q by QR with
+    column pivoting of Phi_q^T); returns the labels of the removed equations."""
+    system.active_rows = np.arange(system.n_constraints)
+    _, J = system.constraints(q)
+    if J.shape[0] == 0:
+        return []
+    _, R, piv = sla.qr(J.T, mode="economic", pivoting=True)
+    d = np.abs(np.diag(R))
+    rank = int(np.sum(d > tol * max(d.max(), 1.0)))
+    keep = np.sort(piv[:rank])
+    labels = equation_labels(system)
+    removed = [labels[i] for i in sorted(set(range(J.shape[0])) - set(keep.tolist()))]
+    system.active_rows = keep
+    return removed
+
+
+def assemble(system: System, q: Configuration, w: np.ndarray, *, tol: float = 1e-10,
+             max_iterations: int = 50):
+    """Positions with Phi(q) = 0 (minimum-norm Gauss-Newton corrections) and velocities
+    projected onto Phi_q w = 0. Raises SolverError naming the worst equation if the
+    joints cannot all be closed."""
+    labels = [equation_labels(system)[i] for i in system.active_rows]
+    for _ in range(max_iterations):
+        phi, J = system.constraints(q)
+        if phi.size == 0 or np.abs(phi).max() <= tol:
+            break
+        dq = np.linalg.lstsq(J, -phi, rcond=None)[0]
+        q = system.retract(q, dq)
+    else:
+        worst = int(np.argmax(np.abs(phi)))
+        raise SolverError(f"the scene cannot be assembled: constraint {labels[worst]} keeps a "
+                          f"residual of {phi[worst]:.3g} after {max_iterations} corrections "
+                          "(joint locations or axes are inconsistent)")
+    _, J = system.constraints(q)
+    if J.shape[0]:
+        w = w - J.T @ np.linalg.solve(J @ J.T, J @ w)
+    return q, w

@@ -1,0 +1,1 @@
+"""Results: plots of sensor histories."""

@@ -1,0 +1,189 @@
+"""Scene tables beyond the bodies: joints, loads, inputs, sensors, solver, output, control."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..mbs import signals
+from ..mbs.joints import JointKind
+from .toml_table import Table
+
+GROUND = "ground"
+
+
+@dataclass(frozen=True)
+class Attachment:
+    """A place on a body: ``body`` name (or "ground") and a global point ``at`` [m] in the
+    initial configuration (on a flexible body it must be a node)."""
+    body: str
+    at: tuple
+
+
+@dataclass(frozen=True)
+class JointSpec:
+    name: str
+    kind: JointKind
+    i: Attachment
+    j: Attachment
+    axis: tuple
+
+
+@dataclass(frozen=True)
+class LoadSpec:
+    name: str
+    kind: str                       # force, torque, joint_motor, spring_damper
+    where: Attachment | None
+    direction: tuple
+    signal: object
+    joint: str = ""
+    other: Attachment | None = None
+    stiffness: float = 0.0
+    damping: float = 0.0
+    length: float | None = None
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    name: str
+    kind: str
+    where: Attachment | None = None
+    component: str = ""
+    joint: str = ""
+    mode: int = 0
+    signal: str = ""
+    frame: str = "global"
+
+
+@dataclass(frozen=True)
+class SolverSpec:
+    method: str = "generalized_alpha"
+    step: float = 1e-3
+    rho_inf: float = 0.8
+    newton_tol: float = 1e-10
+
+
+@dataclass(frozen=True)
+class OutputSpec:
+    end_time: float
+    interval: float = 1e-3
+
+
+@dataclass(frozen=True)
+class PIDSpec:
+    """Discrete PID of SCENES.md P3: e_k = reference - sensor(t_k),
+    tau_k = kp e_k + ki I_k + kd (e_k - e_{k-1}) / h, held over [t_k, t_k + h)."""
+    output: str
+    sensor: str
+    reference: float
+    period: float
+    kp: float
+    ki: float
+    kd: float
+
+
+SENSOR_KINDS = ("position", "velocity", "displacement", "joint_angle", "joint_rate",
+                "modal", "energy", "input")
+COMPONENTS = {"x": 0, "y": 1, "z": 2}
+
+
+def read_attachment(t: Table, body_key="body", at_key="at") -> Attachment:
+    return Attachment(t.string(body_key), tuple(t.numbers(at_key, length=3)))
+
+
+def read_signal(t: Table):
+    kind = t.string("type", choices=("constant", "step", "sine", "table", "input"))
+    if kind == "constant":
+        s = signals.Constant(t.number("value"))
+    elif kind == "step":
+        s = signals.Step(t.number("value"), t.number("t0", 0.0))
+    elif kind == "sine":
+        s = signals.Sine(t.number("amplitude"), t.number("omega"), t.number("phase", 0.0),
+                         t.number("offset", 0.0))
+    elif kind == "table":
+        times, values = t.numbers("times"), t.numbers("values")
+        if len(times) != len(values) or len(times) < 1 or any(b <= a for a, b in zip(times, times[1:])):
+            raise t.error("times", "needs as many strictly increasing times as values", times)
+        s = signals.Table(tuple(times), tuple(values))
+    else:
+        s = signals.Input(t.string("name"))
+    t.done()
+    return s
+
+
+def read_joint(t: Table) -> JointSpec:
+    kind = JointKind(t.string("type", choices=[k.value for k in JointKind]))
+    spec = JointSpec(t.string("name"), kind, Attachment(t.string("body_i"), tuple(t.numbers("at", length=3))),
+                     Attachment(t.string("body_j"), tuple(t.numbers("at", length=3))),
+                     tuple(t.numbers("axis", [0.0, 0.0, 1.0], length=3)))
+    if max(abs(x) for x in spec.axis) == 0:
+        raise t.error("axis", "must not be zero", list(spec.axis))
+    t.done()
+    return spec
+
+
+def read_load(t: Table) -> LoadSpec:
+    kind = t.string("type", choices=("force", "torque", "joint_motor", "spring_damper"))
+    name = t.string("name")
+    if kind == "joint_motor":
+        spec = LoadSpec(name, kind, None, (0.0, 0.0, 1.0), read_signal(t.table("signal")),
+                        joint=t.string("joint"))
+    elif kind == "spring_damper":
+        spec = LoadSpec(name, kind, read_attachment(t, "body_i", "at_i"), (0.0, 0.0, 0.0), None,
+                        other=read_attachment(t, "body_j", "at_j"),
+                        stiffness=t.number("stiffness", minimum=0.0),
+                        damping=t.number("damping", 0.0, minimum=0.0),
+                        length=t.number("length", None, minimum=0.0))
+    else:
+        spec = LoadSpec(name, kind, read_attachment(t), tuple(t.numbers("direction", length=3)),
+                        read_signal(t.table("signal")))
+    t.done()
+    return spec
+
+
+def read_sensor(t: Table) -> SensorSpec:
+    kind = t.string("type", choices=SENSOR_KINDS)
+    name = t.string("name")
+    if kind in ("position", "velocity", "displacement"):
+        spec = SensorSpec(name, kind, read_attachment(t),
+                          t.string("component", choices=tuple(COMPONENTS)),
+                          frame=t.string("frame", "global", choices=("global", "body"))
+                          if kind == "displacement" else "global")
+    elif kind in ("joint_angle", "joint_rate"):
+        spec = SensorSpec(name, kind, joint=t.string("joint"))
+    elif kind == "modal":
+        spec = SensorSpec(name, kind, Attachment(t.string("body"), (0.0, 0.0, 0.0)),
+                          mode=t.integer("mode", minimum=1))
+    elif kind == "energy":
+        spec = SensorSpec(name, kind, component=t.string(
+            "component", "total", choices=("kinetic", "gravity", "elastic", "total")))
+    else:
+        spec = SensorSpec(name, kind, signal=t.string("input", name))
+    t.done()
+    return spec
+
+
+def read_solver(t: Table | None) -> SolverSpec:
+    if t is None:
+        return SolverSpec()
+    spec = SolverSpec(t.string("method", "generalized_alpha", choices=("generalized_alpha",)),
+                      t.number("step", 1e-3, positive=True), t.number("rho_inf", 0.8, minimum=0.0),
+                      t.number("newton_tol", 1e-10, positive=True))
+    if spec.rho_inf > 1:
+        raise t.error("rho_inf", "must lie in [0, 1]", spec.rho_inf)
+    t.done()
+    return spec
+
+
+def read_output(t: Table) -> OutputSpec:
+    spec = OutputSpec(t.number("end_time", positive=True), t.number("interval", 1e-3, positive=True))
+    t.done()
+    return spec
+
+
+def read_controller(t: Table) -> PIDSpec:
+    t.string("type", choices=("pid",))
+    spec = PIDSpec(t.string("output"), t.string("sensor"), t.number("reference"),
+                   t.number("period", positive=True), t.number("kp"), t.number("ki"),
+                   t.number("kd"))
+    t.done()
+    return spec

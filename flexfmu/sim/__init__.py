@@ -1,0 +1,1 @@
+"""From a scene to results: the plant, its sensors, the simulation driver."""

@@ -1,0 +1,93 @@
+"""Simulation driver: integrate a plant over the output grid, closing the scene's
+controller loop at its own sampling instants."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from ..errors import InputError
+from ..integrate.generalized_alpha import GeneralizedAlpha
+from ..scene import Scene
+from .pid import DiscretePID
+from .plant import Plant, build_plant
+
+
+@dataclass(frozen=True)
+class Result:
+    """Sensor histories: ``t`` (k,) [s] and ``values`` name -> (k,)."""
+
+    name: str
+    t: np.ndarray
+    values: dict
+    removed_constraints: tuple = ()
+
+    def write_csv(self, path) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        names = list(self.values)
+        table = np.column_stack([self.t] + [self.values[n] for n in names])
+        np.savetxt(path, table, delimiter=",", header=",".join(["t"] + names), comments="",
+                   fmt="%.17g")
+        return path
+
+    def write_npz(self, path) -> Path:
+        path = Path(path)
+        np.savez(path, t=self.t, **{f"sensor_{k}": v for k, v in self.values.items()})
+        return path
+
+
+def grid(end_time: float, interval: float) -> np.ndarray:
+    """0, interval, ..., end_time (end_time included when it is a multiple)."""
+    n = int(np.floor(end_time / interval + 1e-9))
+    return np.arange(n + 1) * interval
+
+
+def make_integrator(plant: Plant) -> GeneralizedAlpha:
+    s = plant.scene.solver
+    return GeneralizedAlpha(plant.system, plant.q0, plant.w0, step=s.step, rho_inf=s.rho_inf,
+                            newton_tol=s.newton_tol, inputs=plant.inputs)
+
+
+def simulate(scene: Scene, *, plant: Plant | None = None, progress: bool = False) -> Result:
+    """Run ``scene`` from its initial state to ``[output].end_time``."""
+    if scene.output is None:
+        raise InputError("the scene has no [output] table (end_time, interval)", where=scene.file,
+                         field="output", value=None)
+    plant = plant or build_plant(scene)
+    integ = make_integrator(plant)
+    out_t = grid(scene.output.end_time, scene.output.interval)
+    ctrl = scene.controller
+    pid = None
+    events = out_t
+    if ctrl is not None:
+        pid = DiscretePID(ctrl.kp, ctrl.ki, ctrl.kd, ctrl.period, ctrl.reference)
+        events = np.union1d(out_t, grid(scene.output.end_time, ctrl.period))
+        sample_every = ctrl.period
+    record = {name: [] for name in plant.sensors}
+    recorded_t = []
+    bar = tqdm(total=float(out_t[-1]), disable=not progress, delay=1.0, unit="s",
+               bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s [{elapsed}<{remaining}]")
+    for t in events:
+        integ.advance_to(t)
+        s = integ.state
+        if pid is not None and _on_grid(t, sample_every):
+            y = plant.measure(s.q, s.w, integ.inputs)[ctrl.sensor]
+            integ.inputs[ctrl.output] = pid.update(y)
+        if _on_grid(t, scene.output.interval):
+            values = plant.measure(s.q, s.w, integ.inputs)
+            for name in record:
+                record[name].append(values[name])
+            recorded_t.append(t)
+            bar.update(float(t) - bar.n)
+    bar.close()
+    return Result(scene.name, np.array(recorded_t), {k: np.array(v) for k, v in record.items()},
+                  tuple(plant.removed_constraints))
+
+
+def _on_grid(t: float, interval: float) -> bool:
+    k = round(t / interval)
+    return abs(t - k * interval) <= 1e-9 * max(interval, abs(t))
