@@ -1,0 +1,119 @@
+"""The reference scenes of SCENES.md against exact and independent solutions."""
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexfmu.cli import main
+from flexfmu.fe import node_at, solve_static
+from flexfmu.scene import load_scene
+from flexfmu.sim.run import simulate
+from reference import beam_centre_harmonic, beam_centre_step, plate_full_newmark
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+
+
+def scene_variant(tmp_path, name, *replacements):
+    text = (SCENARIOS / name).read_text()
+    for old, new in replacements:
+        assert old in text, old
+        text = text.replace(old, new)
+    path = tmp_path / name
+    path.write_text(text)
+    return load_scene(path)
+
+
+def peak_error(y, ref):
+    return np.abs(y - ref).max() / np.abs(ref).max()
+
+
+@pytest.mark.parametrize("name, exact", [("beam_static.toml", beam_centre_step),
+                                         ("beam_harmonic.toml", beam_centre_harmonic)])
+def test_beam_against_exact_series(name, exact):
+    r = simulate(load_scene(SCENARIOS / name))
+    assert peak_error(r.values["uy_center"], exact(r.t)) < 5e-3
+    if name == "beam_static.toml":     # oscillates between 0 and twice F L^3 / (48 EI)
+        assert r.values["uy_center"].min() == pytest.approx(2 * -9.662e-3, rel=0.01)
+
+
+def test_beam_converges_with_modes_and_elements(tmp_path):
+    errs = []
+    for elements, count in ((4, 2), (8, 4), (20, 10)):
+        scene = scene_variant(tmp_path, "beam_static.toml", ("elements = 20", f"elements = {elements}"),
+                              ("count = 10", f"count = {count}"), ("end_time = 1.0", "end_time = 0.3"))
+        r = simulate(scene)
+        errs.append(peak_error(r.values["uy_center"], beam_centre_step(r.t)))
+    assert errs[0] > errs[1] > errs[2]
+
+
+@pytest.mark.parametrize("name, load", [
+    ("plate_gravity.toml", None),
+    ("plate_gravity_harmonic.toml", lambda t: -100.0 * np.sin(300.0 * t))])
+def test_plate_against_full_fe_integration(name, load):
+    scene = load_scene(SCENARIOS / name)
+    r = simulate(scene)
+    ref = plate_full_newmark(scene.bodies["plate"].model, load)
+    assert peak_error(r.values["uz_center"], ref) < 0.01
+
+
+def test_plate_static_part_against_analytic():
+    model = load_scene(SCENARIOS / "plate_gravity.toml").bodies["plate"].model
+    uz = np.zeros(model.n_dof)
+    uz[model.dof_table[:, 2]] = -9.81
+    u = solve_static(model, model.mass @ uz)
+    w = u[model.dof_table[node_at(model, [0.5, 0.5, 0.0]), 2]]
+    D = 207e9 * 0.01**3 / (12 * (1 - 0.3**2))
+    q = -7700 * 0.01 * 9.81
+    assert w == pytest.approx(0.00126 * q / D, rel=0.01)
+
+
+def test_free_pendulum_conserves_energy_without_damping(tmp_path):
+    scene = scene_variant(tmp_path, "pendulum_free.toml",
+                          ("damping = { beta = 1e-3 }", "damping = { beta = 0.0 }"),
+                          ("rho_inf = 0.8", "rho_inf = 1.0"))
+    text = Path(scene.file).read_text() + '''
+[[sensors]]
+name = "energy"
+type = "energy"
+[[sensors]]
+name = "gravity"
+type = "energy"
+component = "gravity"
+'''
+    Path(scene.file).write_text(text)
+    r = simulate(load_scene(scene.file))
+    scale = np.abs(r.values["gravity"]).max()
+    assert np.abs(r.values["energy"] - r.values["energy"][0]).max() / scale < 1e-5
+    assert r.values["tip_y"].min() < -1.9        # it does swing through the bottom
+
+
+def test_torque_driven_swing_range():
+    """SCENES.md P2: it swings between about -51 and +11 degrees."""
+    r = simulate(load_scene(SCENARIOS / "pendulum_torque.toml"))
+    angle = np.degrees(r.values["motor_angle"])
+    assert angle.min() == pytest.approx(-51.0, abs=1.5)
+    assert angle.max() == pytest.approx(11.0, abs=1.5)
+
+
+def test_pid_holds_the_tip_height():
+    r = simulate(load_scene(SCENARIOS / "pendulum_pid.toml"))
+    late = r.t >= 8.0
+    assert np.abs(r.values["tip_y"][late] - 0.05).max() < 1e-6
+    # steady torque = static moment of beam and tip mass at the held angle
+    theta = np.arcsin(0.05 / 2.0)
+    moment = (7700 * 1e-3 * 2.0 * 9.81 * 1.0 + 50 * 9.81 * 2.0) * np.cos(theta)
+    assert r.values["motor_torque"][-1] == pytest.approx(moment, rel=2e-3)
+    assert r.values["tip_y"].min() < -0.05       # the initial drop before the loop catches it
+
+
+def test_run_command_writes_the_csv_contract(tmp_path):
+    scene = scene_variant(tmp_path, "pendulum_torque.toml", ("end_time = 5.0", "end_time = 0.05"))
+    assert main(["run", scene.file, "--out", str(tmp_path / "out"), "--plot"]) == 0
+    rows = list(csv.reader((tmp_path / "out" / "pendulum_torque.csv").open()))
+    assert rows[0] == ["t", "tip_x", "tip_y", "tip_z", "motor_angle"]
+    t = np.array([float(r[0]) for r in rows[1:]])
+    assert t[0] == 0.0 and np.allclose(np.diff(t), 1e-3) and len(t) == 51
+    assert (tmp_path / "out" / "pendulum_torque_sensors.png").stat().st_size > 10_000
+    assert (tmp_path / "out" / "pendulum_torque_tip_path.png").exists()
