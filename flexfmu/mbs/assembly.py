@@ -31,6 +31,15 @@ def remove_redundant(system: System, q: Configuration, *, tol: float = 1e-9) -> 
     return removed
 
 
+def _open_joints(labels, phi, tol) -> str:
+    worst = {}
+    for label, value in zip(labels, np.abs(phi)):
+        joint = label.split(".")[0]
+        worst[joint] = max(worst.get(joint, 0.0), float(value))
+    open_ = sorted(((v, j) for j, v in worst.items() if v > tol), reverse=True)
+    return ", ".join(f"{j} ({v:.3g})" for v, j in open_)
+
+
 def assemble(system: System, q: Configuration, w: np.ndarray, *, tol: float = 1e-10,
              max_iterations: int = 50):
     """Positions with Phi(q) = 0 (minimum-norm Gauss-Newton corrections) and velocities
@@ -44,10 +53,9 @@ def assemble(system: System, q: Configuration, w: np.ndarray, *, tol: float = 1e
         dq = np.linalg.lstsq(J, -phi, rcond=None)[0]
         q = system.retract(q, dq)
     else:
-        worst = int(np.argmax(np.abs(phi)))
-        raise SolverError(f"the scene cannot be assembled: constraint {labels[worst]} keeps a "
-                          f"residual of {phi[worst]:.3g} after {max_iterations} corrections "
-                          "(joint locations or axes are inconsistent)")
+        raise SolverError("the scene cannot be assembled: joint locations or axes are "
+                          f"inconsistent; after {max_iterations} corrections these stay open "
+                          "(largest first): " + _open_joints(labels, phi, tol))
     _, J = system.constraints(q)
     if J.shape[0]:
         w = w - J.T @ np.linalg.solve(J @ J.T, J @ w)

@@ -112,8 +112,12 @@ def read_signal(t: Table):
 
 def read_joint(t: Table) -> JointSpec:
     kind = JointKind(t.string("type", choices=[k.value for k in JointKind]))
-    spec = JointSpec(t.string("name"), kind, Attachment(t.string("body_i"), tuple(t.numbers("at", length=3))),
-                     Attachment(t.string("body_j"), tuple(t.numbers("at", length=3))),
+    at = tuple(t.numbers("at", length=3))
+    # at_j: where the joint sits on body j when that differs from ``at`` in the initial
+    # placement; assembly then moves the bodies until the joint closes
+    at_j = tuple(t.numbers("at_j", list(at), length=3))
+    spec = JointSpec(t.string("name"), kind, Attachment(t.string("body_i"), at),
+                     Attachment(t.string("body_j"), at_j),
                      tuple(t.numbers("axis", [0.0, 0.0, 1.0], length=3)))
     if max(abs(x) for x in spec.axis) == 0:
         raise t.error("axis", "must not be zero", list(spec.axis))
