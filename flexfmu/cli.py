@@ -46,11 +46,17 @@ def cmd_modes(args) -> int:
 
 def cmd_run(args) -> int:
     from .post.plots import plot_result
-    from .sim.run import simulate
+    from .sim.run import SimulationFailed, simulate
 
     source = Path(args.scenario)
     scene = load_scene(source)
-    result = simulate(scene, progress=True)
+    try:
+        result = simulate(scene, progress=True)
+    except SimulationFailed as exc:
+        path = exc.partial.write_csv(args.out / f"{source.stem}.csv")
+        print(f"flexfmu: error: {exc}\n  the samples up to the failure are in {path}",
+              file=sys.stderr)
+        return 1
     csv_path = result.write_csv(args.out / f"{source.stem}.csv")
     result.write_npz(args.out / f"{source.stem}.npz")
     print(f"{scene.name}: {result.t.size} samples to {csv_path}")

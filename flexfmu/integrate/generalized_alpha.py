@@ -153,6 +153,8 @@ class GeneralizedAlpha:
             raise SolverError(f"t = {t1:.6g} s: Newton did not converge in "
                               f"{self.max_iterations} iterations (step {h:.3g} s)")
         acc, w, w_dot = kinematics(dq)
+        if not (np.all(np.isfinite(w)) and np.all(np.isfinite(w_dot)) and np.all(np.isfinite(lam))):
+            raise SolverError(f"t = {t1:.6g} s: the step produced non-finite values")
         self.state = IntegratorState(t1, sys_.retract(s.q, h * dq), w, w_dot, acc, lam)
         self.n_steps += 1
 

@@ -9,11 +9,12 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from ..errors import InputError
+from ..errors import InputError, SolverError
 from ..integrate.generalized_alpha import GeneralizedAlpha
 from ..scene import Scene
 from .pid import DiscretePID
 from .plant import Plant, build_plant
+from .watch import DeformationWatch
 
 
 @dataclass(frozen=True)
@@ -38,6 +39,14 @@ class Result:
         path = Path(path)
         np.savez(path, t=self.t, **{f"sensor_{k}": v for k, v in self.values.items()})
         return path
+
+
+class SimulationFailed(SolverError):
+    """The integration stopped; ``partial`` holds the samples up to the last good one."""
+
+    def __init__(self, message: str, partial: Result):
+        super().__init__(message)
+        self.partial = partial
 
 
 def grid(end_time: float, interval: float) -> np.ndarray:
@@ -67,25 +76,34 @@ def simulate(scene: Scene, *, plant: Plant | None = None, progress: bool = False
         pid = DiscretePID(ctrl.kp, ctrl.ki, ctrl.kd, ctrl.period, ctrl.reference)
         events = np.union1d(out_t, grid(scene.output.end_time, ctrl.period))
         sample_every = ctrl.period
+    watch = DeformationWatch(plant.system)
     record = {name: [] for name in plant.sensors}
     recorded_t = []
     bar = tqdm(total=float(out_t[-1]), disable=not progress, delay=1.0, unit="s",
                bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s [{elapsed}<{remaining}]")
+    def result():
+        return Result(scene.name, np.array(recorded_t), {k: np.array(v) for k, v in record.items()},
+                      tuple(plant.removed_constraints))
+
     for t in events:
-        integ.advance_to(t)
+        try:
+            integ.advance_to(t)
+        except SolverError as exc:
+            bar.close()
+            raise SimulationFailed(f"{scene.file}: {exc}", result()) from None
         s = integ.state
         if pid is not None and _on_grid(t, sample_every):
             y = plant.measure(s.q, s.w, integ.inputs)[ctrl.sensor]
             integ.inputs[ctrl.output] = pid.update(y)
         if _on_grid(t, scene.output.interval):
+            watch.check(t, s.q)
             values = plant.measure(s.q, s.w, integ.inputs)
             for name in record:
                 record[name].append(values[name])
             recorded_t.append(t)
             bar.update(float(t) - bar.n)
     bar.close()
-    return Result(scene.name, np.array(recorded_t), {k: np.array(v) for k, v in record.items()},
-                  tuple(plant.removed_constraints))
+    return result()
 
 
 def _on_grid(t: float, interval: float) -> bool:

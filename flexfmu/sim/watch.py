@@ -1,0 +1,39 @@
+"""Warn when a flexible body leaves the small-deformation range of linear FFRF."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from ..mbs.system import System
+
+LINEAR_RANGE = 0.1      # largest nodal deflection / body size that linear FFRF is trusted for
+
+
+class DeformationWarning(UserWarning):
+    """Deformation beyond the range where linear modal superposition holds."""
+
+
+class DeformationWatch:
+    """Checks each flexible body's largest nodal deflection against ``LINEAR_RANGE`` times
+    its size (the diagonal of its node bounding box) and warns once per body."""
+
+    def __init__(self, system: System, limit: float = LINEAR_RANGE):
+        self.bodies = [(b, body) for b, body in enumerate(system.bodies) if body.n_modes]
+        self.size = {b: float(np.linalg.norm(np.ptp(body.reduced.coords, axis=0)))
+                     for b, body in self.bodies}
+        self.limit = limit
+        self.warned: set[int] = set()
+
+    def check(self, t: float, q) -> None:
+        for b, body in self.bodies:
+            if b in self.warned:
+                continue
+            deflection = float(np.linalg.norm(body.reduced.modes_t @ q.a[b], axis=1).max())
+            if deflection > self.limit * self.size[b]:
+                self.warned.add(b)
+                warnings.warn(DeformationWarning(
+                    f"body {body.name!r} at t = {t:.4g} s: nodal deflection {deflection:.3g} m "
+                    f"exceeds {self.limit:.0%} of its size {self.size[b]:.3g} m; linear FFRF "
+                    "(small deformation) results are no longer reliable"), stacklevel=3)

@@ -1,0 +1,72 @@
+"""Numerical stability: long runs, large steps, extreme loads."""
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexfmu.cli import main
+from flexfmu.scene import load_scene
+from flexfmu.sim.plant import build_plant
+from flexfmu.sim.run import SimulationFailed, simulate
+from flexfmu.sim.watch import DeformationWarning
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+
+
+def variant(tmp_path, name, *replacements):
+    text = (SCENARIOS / name).read_text()
+    for old, new in replacements:
+        assert old in text, old
+        text = text.replace(old, new)
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_100_seconds_of_damped_free_swing_stay_bounded(tmp_path):
+    path = variant(tmp_path, "pendulum_free.toml", ("end_time = 3.0", "end_time = 100.0"),
+                   ("step = 1e-3", "step = 1e-2"), ("interval = 1e-3", "interval = 1e-1"))
+    scene = load_scene(path)
+    plant = build_plant(scene)
+    r = simulate(scene, plant=plant)
+    radius = np.hypot(r.values["tip_x"], r.values["tip_y"])
+    assert np.all(np.isfinite(radius))
+    assert np.abs(radius - 2.0).max() < 0.01              # the tip stays on its circle
+    assert r.values["tip_y"].max() < 1e-3                 # never above the start height
+
+
+def test_step_ten_times_the_highest_mode_period(tmp_path):
+    plant = build_plant(load_scene(SCENARIOS / "pendulum_free.toml"))
+    f_max = plant.system.bodies[0].reduced.frequencies_hz.max()
+    h = 10.0 / f_max
+    path = variant(tmp_path, "pendulum_free.toml", ("step = 1e-3", f"step = {h:.6g}"),
+                   ("interval = 1e-3", f"interval = {h:.6g}"))
+    coarse = simulate(load_scene(path))
+    fine = simulate(load_scene(SCENARIOS / "pendulum_free.toml"))
+    assert h > 5e-3 and np.all(np.isfinite(coarse.values["tip_y"]))
+    # stable, and still the same swing to within a few centimetres
+    t_end = fine.t[-1]
+    assert abs(np.interp(t_end, coarse.t, coarse.values["tip_y"]) - fine.values["tip_y"][-1]) < 0.05
+
+
+def test_extreme_torque_stops_with_a_clear_error_not_nan(tmp_path):
+    path = variant(tmp_path, "pendulum_torque.toml",
+                   ("offset = 1000.0, amplitude = 300.0", "offset = 1e6, amplitude = 0.0"))
+    with pytest.warns(DeformationWarning, match="pendulum"):
+        with pytest.raises(SimulationFailed, match="did not converge|non-finite") as info:
+            simulate(load_scene(path))
+    partial = info.value.partial
+    assert partial.t.size >= 2
+    assert all(np.all(np.isfinite(v)) for v in partial.values.values())
+
+
+def test_failed_run_keeps_its_samples(tmp_path, capsys):
+    path = variant(tmp_path, "pendulum_torque.toml",
+                   ("offset = 1000.0, amplitude = 300.0", "offset = 1e6, amplitude = 0.0"))
+    with pytest.warns(DeformationWarning):
+        assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 1
+    assert "samples up to the failure" in capsys.readouterr().err
+    rows = list(csv.reader((tmp_path / "out" / "pendulum_torque.csv").open()))
+    assert rows[0][0] == "t" and len(rows) >= 3
