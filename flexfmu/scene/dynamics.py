@@ -60,6 +60,7 @@ class SolverSpec:
     step: float = 1e-3
     rho_inf: float = 0.8
     newton_tol: float = 1e-10
+    initial_state: str = "assembled"       # or "static": static equilibrium under the t = 0 loads
 
 
 @dataclass(frozen=True)
@@ -171,7 +172,8 @@ def read_solver(t: Table | None) -> SolverSpec:
         return SolverSpec()
     spec = SolverSpec(t.string("method", "generalized_alpha", choices=("generalized_alpha",)),
                       t.number("step", 1e-3, positive=True), t.number("rho_inf", 0.8, minimum=0.0),
-                      t.number("newton_tol", 1e-10, positive=True))
+                      t.number("newton_tol", 1e-10, positive=True),
+                      t.string("initial_state", "assembled", choices=("assembled", "static")))
     if spec.rho_inf > 1:
         raise t.error("rho_inf", "must lie in [0, 1]", spec.rho_inf)
     t.done()

@@ -8,6 +8,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..fe import node_at
+from ..integrate.static import static_equilibrium
 from ..mbs import loads as L
 from ..mbs.assembly import assemble, remove_redundant
 from ..mbs.body import BodyModel
@@ -115,12 +116,16 @@ def build_plant(scene: Scene, *, cache_dir=None) -> Plant:
     q0 = system.initial_configuration(np.array(bld.positions))
     removed = remove_redundant(system, q0)
     q0, w0 = assemble(system, q0, np.zeros(system.n))
-    sensors = {s.name: _sensor(s, system, bld, sensor_markers.get(s.name), joint_markers, q0)
-               for s in scene.sensors}
+    undeformed = q0
+    if scene.solver.initial_state == "static":
+        q0, _ = static_equilibrium(system, q0, inputs=scene.inputs)
+    sensors = {s.name: _sensor(s, system, bld, sensor_markers.get(s.name), joint_markers,
+                               undeformed) for s in scene.sensors}
     return Plant(scene, system, q0, w0, sensors, dict(scene.inputs), removed)
 
 
-def _sensor(spec, system: System, bld: _Builder, marker, joint_markers, q0):
+def _sensor(spec, system: System, bld: _Builder, marker, joint_markers, undeformed):
+    """Sensor function; displacements are measured from the ``undeformed`` configuration."""
     c = COMPONENTS.get(spec.component)
     if spec.kind == "position":
         return lambda q, w, u, st: float(st[marker].p[c])
@@ -132,7 +137,7 @@ def _sensor(spec, system: System, bld: _Builder, marker, joint_markers, q0):
         if spec.frame == "body" and mk.node is not None:
             phi = system.bodies[mk.body].reduced.modes_t[mk.node][c]
             return lambda q, w, u, st: float(phi @ q.a[mk.body])
-        p0 = system.marker_states(q0)[marker].p[c]
+        p0 = system.marker_states(undeformed)[marker].p[c]
         return lambda q, w, u, st: float(st[marker].p[c] - p0)
     if spec.kind in ("joint_angle", "joint_rate"):
         i, j, kind = joint_markers[spec.joint]
