@@ -28,6 +28,18 @@ def expm_so3(theta: np.ndarray) -> np.ndarray:
     return np.eye(3) + a * S + b * (S @ S)
 
 
+def right_jacobian_inverse(x: np.ndarray) -> np.ndarray:
+    """J_r(x)^-1 with omega = J_r(x) x_dot for A = A_ref exp(skew(x)) (body-axes omega)."""
+    t2 = float(x @ x)
+    S = skew(x)
+    if t2 < 1e-10:
+        c = 1.0 / 12.0 + t2 / 720.0
+    else:
+        t = np.sqrt(t2)
+        c = 1.0 / t2 - (1.0 + np.cos(t)) / (2.0 * t * np.sin(t))
+    return np.eye(3) + 0.5 * S + c * (S @ S)
+
+
 def orthonormalize(A: np.ndarray) -> np.ndarray:
     """Nearest rotation matrix (polar decomposition), to stop round-off drift."""
     u, _, vt = np.linalg.svd(A)

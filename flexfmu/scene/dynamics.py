@@ -54,13 +54,21 @@ class SensorSpec:
     frame: str = "global"
 
 
+ODE_METHODS = ("RK45", "DOP853", "Radau", "BDF", "LSODA")
+
+
 @dataclass(frozen=True)
 class SolverSpec:
+    """``generalized_alpha`` (step, rho_inf, newton_tol) or a coordinate-partitioned ODE
+    method of scipy (rtol, atol, max_step)."""
     method: str = "generalized_alpha"
     step: float = 1e-3
     rho_inf: float = 0.8
     newton_tol: float = 1e-10
     initial_state: str = "assembled"       # or "static": static equilibrium under the t = 0 loads
+    rtol: float = 1e-8
+    atol: float = 1e-10
+    max_step: float | None = None          # None: no limit
 
 
 @dataclass(frozen=True)
@@ -170,10 +178,12 @@ def read_sensor(t: Table) -> SensorSpec:
 def read_solver(t: Table | None) -> SolverSpec:
     if t is None:
         return SolverSpec()
-    spec = SolverSpec(t.string("method", "generalized_alpha", choices=("generalized_alpha",)),
+    spec = SolverSpec(t.string("method", "generalized_alpha", choices=("generalized_alpha",) + ODE_METHODS),
                       t.number("step", 1e-3, positive=True), t.number("rho_inf", 0.8, minimum=0.0),
                       t.number("newton_tol", 1e-10, positive=True),
-                      t.string("initial_state", "assembled", choices=("assembled", "static")))
+                      t.string("initial_state", "assembled", choices=("assembled", "static")),
+                      t.number("rtol", 1e-8, positive=True), t.number("atol", 1e-10, positive=True),
+                      t.number("max_step", None, positive=True))
     if spec.rho_inf > 1:
         raise t.error("rho_inf", "must lie in [0, 1]", spec.rho_inf)
     t.done()

@@ -11,6 +11,7 @@ from tqdm import tqdm
 
 from ..errors import InputError, SolverError
 from ..integrate.generalized_alpha import GeneralizedAlpha
+from ..integrate.partitioned import PartitionedODE
 from ..scene import Scene
 from .pid import DiscretePID
 from .plant import Plant, build_plant
@@ -55,10 +56,14 @@ def grid(end_time: float, interval: float) -> np.ndarray:
     return np.arange(n + 1) * interval
 
 
-def make_integrator(plant: Plant) -> GeneralizedAlpha:
+def make_integrator(plant: Plant):
+    """The scene's integrator: generalized-alpha, or a coordinate-partitioned ODE method."""
     s = plant.scene.solver
-    return GeneralizedAlpha(plant.system, plant.q0, plant.w0, step=s.step, rho_inf=s.rho_inf,
-                            newton_tol=s.newton_tol, inputs=plant.inputs)
+    if s.method == "generalized_alpha":
+        return GeneralizedAlpha(plant.system, plant.q0, plant.w0, step=s.step,
+                                rho_inf=s.rho_inf, newton_tol=s.newton_tol, inputs=plant.inputs)
+    return PartitionedODE(plant.system, plant.q0, plant.w0, method=s.method, rtol=s.rtol,
+                          atol=s.atol, max_step=s.max_step or np.inf, inputs=plant.inputs)
 
 
 def simulate(scene: Scene, *, plant: Plant | None = None, progress: bool = False) -> Result:
