@@ -79,7 +79,7 @@ class GeneralizedAlpha:
         self.inputs = dict(inputs or {})
         self.n_steps = self.n_iterations = self.n_factorizations = 0
         self._stiffness, self._damping = self._modal_blocks()
-        w_dot, lam = self.consistent_acceleration(q0, w0, t0)
+        w_dot, lam = system.accelerations(q0, np.asarray(w0, float), t0, self.inputs)
         self.state = IntegratorState(t0, q0.copy(), np.asarray(w0, float).copy(), w_dot,
                                      w_dot.copy(), lam)
 
@@ -127,7 +127,7 @@ class GeneralizedAlpha:
             q = sys_.retract(s.q, h * dq)
             states = sys_.marker_states(q)
             M = sys_.mass_matrix(q)
-            phi, J = sys_.constraints(q, states)
+            phi, J = sys_.constraints(q, states, t1, self.inputs)
             res = M @ w_dot - sys_.forces(q, w, t1, self.inputs, states) + J.T @ lam
             if not (np.all(np.isfinite(res)) and np.all(np.isfinite(phi))):
                 raise SolverError(f"t = {t1:.6g} s: non-finite residual in Newton iteration {it}")
@@ -171,24 +171,3 @@ class GeneralizedAlpha:
                 K[s, s] = np.diag(body.stiffness)
                 D[s, s] = body.damping
         return K, D
-
-    def consistent_acceleration(self, q, w, t):
-        """w_dot and lambda from [[M, J^T], [J, 0]] [w_dot; lam] = [Q - h; -J_dot w]."""
-        sys_ = self.system
-        states = sys_.marker_states(q)
-        M = sys_.mass_matrix(q)
-        f = sys_.forces(q, w, t, self.inputs, states)
-        phi, J = sys_.constraints(q, states)
-        eps = 1e-7 / max(1.0, np.abs(w).max())
-        Jp = sys_.constraints(sys_.retract(q, eps * w))[1]
-        Jm = sys_.constraints(sys_.retract(q, -eps * w))[1]
-        jdot_w = (Jp - Jm) @ w / (2 * eps)
-        n, nc = sys_.n, phi.size
-        K = np.zeros((n + nc, n + nc))
-        K[:n, :n], K[:n, n:], K[n:, :n] = M, J.T, J
-        try:
-            sol = np.linalg.solve(K, np.concatenate([f, -jdot_w]))
-        except np.linalg.LinAlgError:
-            raise SolverError("singular system at the initial state: redundant constraints "
-                              "or a body without mass") from None
-        return sol[:n], sol[n:]

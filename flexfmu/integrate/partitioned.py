@@ -80,13 +80,13 @@ class PartitionedODE:
             if self.solver.status == "failed":
                 raise SolverError(f"t = {self.solver.t:.6g} s: {self.method} failed ({message})")
             if self._needs_rebase():
-                _, q, w = self._full_state(self.solver.y)
+                _, q, w = self._full_state(self.solver.y, self.solver.t)
                 self._restart(self.solver.t, q, w)
                 self.n_rebase += 1
         y = self.solver.dense_output()(t_end) if self.solver.t != t_end else self.solver.y
-        _, self.q, self.w = self._full_state(y)
+        _, self.q, self.w = self._full_state(y, t_end)
         self._t = t_end
-        phi, _ = self.system.constraints(self.q)
+        phi, _ = self.system.constraints(self.q, t=t_end, inputs=self.inputs)
         self.max_drift = max(self.max_drift, float(np.abs(phi).max()) if phi.size else 0.0)
 
     # --- partition and reference ------------------------------------------------------
@@ -94,7 +94,7 @@ class PartitionedODE:
     def _restart(self, t, q, w):
         sys_ = self.system
         self.q_ref = q.copy()
-        _, J = sys_.constraints(q)
+        _, J = sys_.constraints(q, t=t, inputs=self.inputs)
         n, nc = sys_.n, J.shape[0]
         if nc:
             _, R, piv = sla.qr(J, mode="economic", pivoting=True)
@@ -110,12 +110,14 @@ class PartitionedODE:
                                            atol=self.atol, max_step=self.max_step)
 
     def _needs_rebase(self) -> bool:
-        x = self._x_full(self.solver.y[:self.ind.size])
+        t = self.solver.t
+        x = self._x_full(self.solver.y[:self.ind.size], t)
         for b, body in enumerate(self.system.bodies):
             if not body.grounded and np.abs(x[self.system.body_slice(b)][3:6]).max() > REBASE_ANGLE:
                 return True
         if self.dep.size:
-            _, J = self.system.constraints(self.system.retract(self.q_ref, x))
+            _, J = self.system.constraints(self.system.retract(self.q_ref, x), t=t,
+                                           inputs=self.inputs)
             if np.linalg.cond(J[:, self.dep]) > CONDITION_GROWTH * max(self.cond0, 1.0):
                 return True
         return False
@@ -129,14 +131,14 @@ class PartitionedODE:
                 T[o:o + 3, o:o + 3] = np.linalg.inv(right_jacobian_inverse(x[o:o + 3]))
         return T
 
-    def _x_full(self, x_ind):
-        """Full increment with the dependent part solved from Phi = 0 (Newton)."""
+    def _x_full(self, x_ind, t):
+        """Full increment with the dependent part solved from Phi(q, t) = 0 (Newton)."""
         x = np.zeros(self.system.n)
         x[self.ind] = x_ind
         x[self.dep] = self._x_dep
         for _ in range(25):
             q = self.system.retract(self.q_ref, x)
-            phi, J = self.system.constraints(q)
+            phi, J = self.system.constraints(q, t=t, inputs=self.inputs)
             if phi.size == 0 or np.abs(phi).max() < 1e-12:
                 break
             JT = J @ self._tangent(x)
@@ -146,35 +148,23 @@ class PartitionedODE:
         self._x_dep = x[self.dep]
         return x
 
-    def _full_state(self, y):
-        """(x, q, w) of the ODE state y."""
+    def _full_state(self, y, t):
+        """(x, q, w) of the ODE state y at time t (Phi_q w = -Phi_t)."""
         k = self.ind.size
-        x = self._x_full(y[:k])
+        x = self._x_full(y[:k], t)
         q = self.system.retract(self.q_ref, x)
         w = np.zeros(self.system.n)
         w[self.ind] = y[k:]
         if self.dep.size:
-            _, J = self.system.constraints(q)
-            w[self.dep] = -np.linalg.solve(J[:, self.dep], J[:, self.ind] @ w[self.ind])
+            _, J = self.system.constraints(q, t=t, inputs=self.inputs)
+            phi_t, _ = self.system.constraint_time_derivatives(t, self.inputs)
+            w[self.dep] = -np.linalg.solve(J[:, self.dep], J[:, self.ind] @ w[self.ind] + phi_t)
         return x, q, w
 
     def _rhs(self, t, y):
         self.n_rhs += 1
         sys_ = self.system
-        x, q, w = self._full_state(y)
-        states = sys_.marker_states(q)
-        M = sys_.mass_matrix(q)
-        f = sys_.forces(q, w, t, self.inputs, states)
-        _, J = sys_.constraints(q, states)
-        n, nc = sys_.n, J.shape[0]
-        if nc:
-            eps = 1e-7 / max(1.0, np.abs(w).max())
-            jdot_w = (sys_.constraints(sys_.retract(q, eps * w))[1]
-                      - sys_.constraints(sys_.retract(q, -eps * w))[1]) @ w / (2 * eps)
-            K = np.zeros((n + nc, n + nc))
-            K[:n, :n], K[:n, n:], K[n:, :n] = M, J.T, J
-            w_dot = np.linalg.solve(K, np.concatenate([f, -jdot_w]))[:n]
-        else:
-            w_dot = np.linalg.solve(M, f)
+        x, q, w = self._full_state(y, t)
+        w_dot, _ = sys_.accelerations(q, w, t, self.inputs)
         x_dot = np.linalg.solve(self._tangent(x), w)
         return np.concatenate([x_dot[self.ind], w_dot[self.ind]])

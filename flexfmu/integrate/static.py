@@ -27,7 +27,7 @@ def static_equilibrium(system: System, q: Configuration, *, t: float = 0.0, inpu
     lam = np.zeros(system.active_rows.size)
 
     def residual(qq):
-        phi, J = system.constraints(qq)
+        phi, J = system.constraints(qq, t=t, inputs=inputs)
         return -system.forces(qq, w0, t, inputs) + J.T @ lam, phi, J
 
     for _ in range(max_iterations):

@@ -6,12 +6,11 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..errors import SolverError
-from .joints import EQUATIONS
 from .system import Configuration, System
 
 
 def equation_labels(system: System) -> list[str]:
-    return [f"{j.name}.{eq}" for j in system.joints for eq in EQUATIONS[j.kind]]
+    return [f"{j.name}.{eq}" for j in system.joints for eq in j.equations]
 
 
 def remove_redundant(system: System, q: Configuration, *, tol: float = 1e-9) -> list[str]:
@@ -40,14 +39,14 @@ def _open_joints(labels, phi, tol) -> str:
     return ", ".join(f"{j} ({v:.3g})" for v, j in open_)
 
 
-def assemble(system: System, q: Configuration, w: np.ndarray, *, tol: float = 1e-10,
-             max_iterations: int = 50):
+def assemble(system: System, q: Configuration, w: np.ndarray, *, t: float = 0.0, inputs=None,
+             tol: float = 1e-10, max_iterations: int = 50):
     """Positions with Phi(q) = 0 (minimum-norm Gauss-Newton corrections) and velocities
     projected onto Phi_q w = 0. Raises SolverError naming the worst equation if the
     joints cannot all be closed."""
     labels = [equation_labels(system)[i] for i in system.active_rows]
     for _ in range(max_iterations):
-        phi, J = system.constraints(q)
+        phi, J = system.constraints(q, t=t, inputs=inputs)
         if phi.size == 0 or np.abs(phi).max() <= tol:
             break
         dq = np.linalg.lstsq(J, -phi, rcond=None)[0]
@@ -56,7 +55,8 @@ def assemble(system: System, q: Configuration, w: np.ndarray, *, tol: float = 1e
         raise SolverError("the scene cannot be assembled: joint locations or axes are "
                           f"inconsistent; after {max_iterations} corrections these stay open "
                           "(largest first): " + _open_joints(labels, phi, tol))
-    _, J = system.constraints(q)
-    if J.shape[0]:
-        w = w - J.T @ np.linalg.solve(J @ J.T, J @ w)
+    _, J = system.constraints(q, t=t, inputs=inputs)
+    if J.shape[0]:                  # J w = -Phi_t: project onto the prescribed velocities
+        phi_t, _ = system.constraint_time_derivatives(t, inputs)
+        w = w - J.T @ np.linalg.solve(J @ J.T, J @ w + phi_t)
     return q, w

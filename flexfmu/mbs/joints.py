@@ -19,12 +19,19 @@ class JointKind(Enum):
 
 @dataclass(frozen=True)
 class Joint:
-    """A joint between marker i and marker j (indices into the system's markers)."""
+    """A joint between marker i and marker j (indices into the system's markers);
+    ``motion``: a signal that prescribes its coordinate (revolute angle [rad] about z_i,
+    or prismatic offset [m] along z_i) as a function of time, or None."""
 
     name: str
     kind: JointKind
     marker_i: int
     marker_j: int
+    motion: object = None
+
+    @property
+    def equations(self) -> list[str]:
+        return EQUATIONS[self.kind] + (["motion"] if self.motion is not None else [])
 
 
 def _coincident(si, sj):
@@ -70,8 +77,24 @@ EQUATIONS = {
 }
 
 
-def n_equations(kind: JointKind) -> int:
-    return len(EQUATIONS[kind])
+def n_equations(joint: Joint) -> int:
+    return len(joint.equations)
+
+
+def coordinate(kind: JointKind, si, sj):
+    """The joint coordinate and its exact Jacobian blocks (value, Ji, Jj):
+    revolute: angle atan2(y_i . x_j, x_i . x_j); prismatic: offset z_i . (p_j - p_i)."""
+    if kind is JointKind.REVOLUTE:
+        xi, yi, xj = si.C[:, 0], si.C[:, 1], sj.C[:, 0]
+        c, s = xi @ xj, yi @ xj
+        r2 = c * c + s * s
+        Ji = (c * (xj @ si.Ju[1]) - s * (xj @ si.Ju[0])) / r2
+        Jj = (c * (yi @ sj.Ju[0]) - s * (xi @ sj.Ju[0])) / r2
+        return float(np.arctan2(s, c)), Ji, Jj
+    if kind is JointKind.PRISMATIC:
+        zi, d = si.C[:, 2], sj.p - si.p
+        return float(zi @ d), d @ si.Ju[2] - zi @ si.Jp, zi @ sj.Jp
+    raise ValueError(f"{kind.value} joints have no single coordinate")
 
 
 def revolute_angle(si, sj) -> float:

@@ -1,4 +1,9 @@
-"""Time functions for loads and inputs."""
+"""Time functions for loads, inputs and prescribed motions.
+
+Each signal gives its value ``s(t, inputs)`` and its exact time derivatives
+``s.rate(t)`` and ``s.curvature(t)`` (right-sided at breakpoints), which prescribed motions
+need for consistent velocities and accelerations.
+"""
 
 from __future__ import annotations
 
@@ -7,8 +12,18 @@ from dataclasses import dataclass
 import numpy as np
 
 
+class _Held:
+    """Piecewise constant in time: zero derivatives."""
+
+    def rate(self, t):
+        return 0.0
+
+    def curvature(self, t):
+        return 0.0
+
+
 @dataclass(frozen=True)
-class Constant:
+class Constant(_Held):
     value: float
 
     def __call__(self, t, inputs):
@@ -16,9 +31,8 @@ class Constant:
 
 
 @dataclass(frozen=True)
-class Step:
+class Step(Constant):
     """``value`` from ``t0`` on (inclusive), 0 before."""
-    value: float
     t0: float = 0.0
 
     def __call__(self, t, inputs):
@@ -36,6 +50,12 @@ class Sine:
     def __call__(self, t, inputs):
         return self.offset + self.amplitude * np.sin(self.omega * t + self.phase)
 
+    def rate(self, t):
+        return self.amplitude * self.omega * np.cos(self.omega * t + self.phase)
+
+    def curvature(self, t):
+        return -self.amplitude * self.omega**2 * np.sin(self.omega * t + self.phase)
+
 
 @dataclass(frozen=True)
 class Table:
@@ -46,10 +66,19 @@ class Table:
     def __call__(self, t, inputs):
         return float(np.interp(t, self.times, self.values))
 
+    def rate(self, t):
+        k = int(np.searchsorted(self.times, t, side="right")) - 1
+        if k < 0 or k >= len(self.times) - 1:
+            return 0.0
+        return (self.values[k + 1] - self.values[k]) / (self.times[k + 1] - self.times[k])
+
+    def curvature(self, t):
+        return 0.0
+
 
 @dataclass(frozen=True)
-class Input:
-    """A named external input (an FMU input or a controller output)."""
+class Input(_Held):
+    """A named external input (an FMU input or a controller output), held between updates."""
     name: str
 
     def __call__(self, t, inputs):

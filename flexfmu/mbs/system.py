@@ -11,8 +11,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import SolverError
 from .body import BodyModel
-from .joints import Joint, n_equations, primitives
+from .joints import EQUATIONS as EQUATIONS_OF
+from .joints import Joint, coordinate, n_equations, primitives
 from .markers import Marker, evaluate
 from .rotations import expm_so3
 
@@ -41,7 +43,7 @@ class System:
         sizes = [b.n_dof for b in self.bodies]
         self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
         self.n = int(self.offsets[-1])
-        self.n_constraints = sum(n_equations(j.kind) for j in self.joints)
+        self.n_constraints = sum(n_equations(j) for j in self.joints)
         self.active_rows = np.arange(self.n_constraints)   # reduced by redundancy removal
         self._ground_states = {i: evaluate(mk, None, None, None, None)
                                for i, mk in enumerate(self.markers) if mk.body < 0}
@@ -82,15 +84,21 @@ class System:
         """Velocity coordinates of each marker's body (empty on ground)."""
         return [w[self.body_slice(mk.body)] if mk.body >= 0 else np.zeros(0) for mk in self.markers]
 
-    def constraints(self, q: Configuration, states=None):
-        """Phi (nc,) and its Jacobian Phi_q (nc, n), all joint equations."""
+    def constraints(self, q: Configuration, states=None, t: float = 0.0, inputs=None):
+        """Phi (nc,) and its Jacobian Phi_q (nc, n) at time t (prescribed motions)."""
         states = self.marker_states(q) if states is None else states
         phi = np.zeros(self.n_constraints)
         J = np.zeros((self.n_constraints, self.n))
         row = 0
         for joint in self.joints:
             mi, mj = self.markers[joint.marker_i], self.markers[joint.marker_j]
-            for values, Ji, Jj in primitives(joint.kind, states[joint.marker_i], states[joint.marker_j]):
+            si, sj = states[joint.marker_i], states[joint.marker_j]
+            blocks = primitives(joint.kind, si, sj)
+            if joint.motion is not None:
+                value, Ji, Jj = coordinate(joint.kind, si, sj)
+                blocks.append((np.array([value - joint.motion(t, inputs or {})]),
+                               Ji[None, :], Jj[None, :]))
+            for values, Ji, Jj in blocks:
                 k = values.size
                 phi[row:row + k] = values
                 if mi.body >= 0:
@@ -99,6 +107,18 @@ class System:
                     J[row:row + k, self.body_slice(mj.body)] += Jj
                 row += k
         return phi[self.active_rows], J[self.active_rows]
+
+    def constraint_time_derivatives(self, t: float, inputs=None):
+        """Phi_t and Phi_tt (active rows): minus the first and second time derivatives of
+        the prescribed motions."""
+        dt, dtt = np.zeros(self.n_constraints), np.zeros(self.n_constraints)
+        row = 0
+        for joint in self.joints:
+            row += len(EQUATIONS_OF[joint.kind])
+            if joint.motion is not None:
+                dt[row], dtt[row] = -joint.motion.rate(t), -joint.motion.curvature(t)
+                row += 1
+        return dt[self.active_rows], dtt[self.active_rows]
 
     # --- dynamics ---------------------------------------------------------------------
 
@@ -135,6 +155,29 @@ class System:
             else:
                 load.apply(states, t, inputs, add)
         return f
+
+    def accelerations(self, q: Configuration, w: np.ndarray, t: float, inputs, states=None):
+        """w_dot and lambda of the index-1 form
+        [[M, Phi_q^T], [Phi_q, 0]] [w_dot; lambda] = [Q - h; -J_dot w - Phi_tt]."""
+        states = self.marker_states(q) if states is None else states
+        M = self.mass_matrix(q)
+        f = self.forces(q, w, t, inputs, states)
+        _, J = self.constraints(q, states, t, inputs)
+        n, nc = self.n, J.shape[0]
+        if nc == 0:
+            return np.linalg.solve(M, f), np.zeros(0)
+        eps = 1e-7 / max(1.0, np.abs(w).max())
+        jdot_w = (self.constraints(self.retract(q, eps * w), t=t, inputs=inputs)[1]
+                  - self.constraints(self.retract(q, -eps * w), t=t, inputs=inputs)[1]
+                  ) @ w / (2 * eps) + self.constraint_time_derivatives(t, inputs)[1]
+        K = np.zeros((n + nc, n + nc))
+        K[:n, :n], K[:n, n:], K[n:, :n] = M, J.T, J
+        try:
+            sol = np.linalg.solve(K, np.concatenate([f, -jdot_w]))
+        except np.linalg.LinAlgError:
+            raise SolverError(f"t = {t:.6g} s: singular [[M, J^T], [J, 0]]: redundant "
+                              "constraints or a body without mass") from None
+        return sol[:n], sol[n:]
 
     def energy(self, q: Configuration, w: np.ndarray) -> dict:
         """Kinetic, gravitational and elastic energy [J] (and spring energy)."""

@@ -158,12 +158,16 @@ def _node_vectors(model: FEModel, shapes: np.ndarray, components: slice):
 
 
 def stress_shapes(model: FEModel, shapes: np.ndarray) -> dict:
-    """Modal stress shapes of every element group of a built-in model."""
+    """Modal stress shapes of every element group of a built-in model, with the element
+    centres (``<kind>_centres``, (E, 3) [m]) that locate them."""
     out = {}
     for group in model.elements:
         conn = np.asarray(group.connectivity)
         rows = model.dof_table[conn].reshape(conn.shape[0], -1)
-        out.update(group.stress_shapes(model.coords, shapes[rows]))
+        shapes_of_group = group.stress_shapes(model.coords, shapes[rows])
+        if shapes_of_group:
+            out.update(shapes_of_group)
+            out[f"{group.kind}_centres"] = model.coords[conn].mean(axis=1)
     return out
 
 

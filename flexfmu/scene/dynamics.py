@@ -26,6 +26,7 @@ class JointSpec:
     i: Attachment
     j: Attachment
     axis: tuple
+    motion: object = None          # signal prescribing the joint coordinate, or None
 
 
 @dataclass(frozen=True)
@@ -90,8 +91,8 @@ class PIDSpec:
     kd: float
 
 
-SENSOR_KINDS = ("position", "velocity", "displacement", "joint_angle", "joint_rate",
-                "modal", "energy", "input")
+SENSOR_KINDS = ("position", "velocity", "acceleration", "displacement", "joint_angle",
+                "joint_rate", "reaction", "modal", "stress", "energy", "input")
 COMPONENTS = {"x": 0, "y": 1, "z": 2}
 
 
@@ -130,6 +131,11 @@ def read_joint(t: Table) -> JointSpec:
                      tuple(t.numbers("axis", [0.0, 0.0, 1.0], length=3)))
     if max(abs(x) for x in spec.axis) == 0:
         raise t.error("axis", "must not be zero", list(spec.axis))
+    if "motion" in t:
+        if kind not in (JointKind.REVOLUTE, JointKind.PRISMATIC):
+            raise t.error("motion", "only revolute and prismatic joints have a coordinate to "
+                          "prescribe", kind.value)
+        spec = JointSpec(spec.name, kind, spec.i, spec.j, spec.axis, read_signal(t.table("motion")))
     t.done()
     return spec
 
@@ -156,13 +162,19 @@ def read_load(t: Table) -> LoadSpec:
 def read_sensor(t: Table) -> SensorSpec:
     kind = t.string("type", choices=SENSOR_KINDS)
     name = t.string("name")
-    if kind in ("position", "velocity", "displacement"):
+    if kind in ("position", "velocity", "acceleration", "displacement"):
         spec = SensorSpec(name, kind, read_attachment(t),
                           t.string("component", choices=tuple(COMPONENTS)),
                           frame=t.string("frame", "global", choices=("global", "body"))
                           if kind == "displacement" else "global")
     elif kind in ("joint_angle", "joint_rate"):
         spec = SensorSpec(name, kind, joint=t.string("joint"))
+    elif kind == "reaction":
+        spec = SensorSpec(name, kind, joint=t.string("joint"),
+                          component=t.string("component", choices=tuple(COMPONENTS)))
+    elif kind == "stress":
+        spec = SensorSpec(name, kind, read_attachment(t),
+                          component=t.string("surface", "top", choices=("top", "bottom")))
     elif kind == "modal":
         spec = SensorSpec(name, kind, Attachment(t.string("body"), (0.0, 0.0, 0.0)),
                           mode=t.integer("mode", minimum=1))

@@ -8,6 +8,7 @@ from pathlib import Path
 from .bodies import FlexibleBody, RigidBody, read_body, read_material
 from .dynamics import (OutputSpec, PIDSpec, SolverSpec, read_controller, read_joint,
                        read_load, read_output, read_sensor, read_solver)
+from ..mbs.signals import Input
 from .toml_table import read_toml
 
 
@@ -82,7 +83,7 @@ def check_names(scene: Scene, root) -> None:
                 need(att.body in bodies, f"loads.{l.name}.body", att.body, "body")
         if l.joint:
             need(l.joint in joints, f"loads.{l.name}.joint", l.joint, "joint")
-        if hasattr(l.signal, "name") and isinstance(getattr(l.signal, "name"), str):
+        if isinstance(l.signal, Input):
             need(l.signal.name in scene.inputs, f"loads.{l.name}.signal.name", l.signal.name,
                  "input (declare it under [inputs])")
     for s in scene.sensors:

@@ -8,6 +8,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..fe import node_at
+from ..fe.shell import von_mises
 from ..integrate.static import static_equilibrium
 from ..mbs import loads as L
 from ..mbs.assembly import assemble, remove_redundant
@@ -22,6 +23,25 @@ from ..scene import FlexibleBody, Scene
 from ..scene.dynamics import COMPONENTS, GROUND, Attachment
 
 
+class Sample:
+    """The state at one output instant, as sensors see it; accelerations and multipliers
+    are computed on first use, once."""
+
+    def __init__(self, system: System, q, w, t, inputs):
+        self.system, self.q, self.w, self.t, self.inputs = system, q, w, t, inputs
+        self.states = system.marker_states(q)
+        self.velocities = system.marker_velocity_blocks(w)
+        self._dynamics = None
+
+    @property
+    def dynamics(self):
+        """(w_dot, lambda) at this instant."""
+        if self._dynamics is None:
+            self._dynamics = self.system.accelerations(self.q, self.w, self.t, self.inputs,
+                                                       self.states)
+        return self._dynamics
+
+
 @dataclass
 class Plant:
     """A ready-to-integrate system with its initial state and named sensors."""
@@ -30,13 +50,13 @@ class Plant:
     system: System
     q0: Configuration
     w0: np.ndarray
-    sensors: dict                      # name -> callable(q, w, inputs) -> float
+    sensors: dict                      # name -> callable(Sample) -> float
     inputs: dict
     removed_constraints: list = field(default_factory=list)
 
-    def measure(self, q, w, inputs) -> dict:
-        states = self.system.marker_states(q)
-        return {name: fn(q, w, inputs, states) for name, fn in self.sensors.items()}
+    def measure(self, q, w, inputs, t: float = 0.0) -> dict:
+        sample = Sample(self.system, q, w, t, inputs)
+        return {name: fn(sample) for name, fn in self.sensors.items()}
 
 
 class _Builder:
@@ -90,7 +110,7 @@ def build_plant(scene: Scene, *, cache_dir=None) -> Plant:
         frame = frame_from_axis(spec.axis)
         i = bld.marker(spec.i, frame, f"joints.{spec.name}.at")
         j = bld.marker(spec.j, frame, f"joints.{spec.name}.at")
-        joints.append(Joint(spec.name, spec.kind, i, j))
+        joints.append(Joint(spec.name, spec.kind, i, j, spec.motion))
         joint_markers[spec.name] = (i, j, spec.kind)
     loads = []
     for spec in scene.loads:
@@ -111,11 +131,12 @@ def build_plant(scene: Scene, *, cache_dir=None) -> Plant:
             cls = L.MarkerForce if spec.kind == "force" else L.MarkerTorque
             loads.append(cls(spec.name, m, np.asarray(spec.direction, float), spec.signal))
     sensor_markers = {s.name: bld.marker(s.where, field_name=f"sensors.{s.name}.at")
-                      for s in scene.sensors if s.kind in ("position", "velocity", "displacement")}
+                      for s in scene.sensors
+                      if s.kind in ("position", "velocity", "acceleration", "displacement")}
     system = System(bld.bodies, bld.markers, joints, loads, np.asarray(scene.gravity, float))
     q0 = system.initial_configuration(np.array(bld.positions))
     removed = remove_redundant(system, q0)
-    q0, w0 = assemble(system, q0, np.zeros(system.n))
+    q0, w0 = assemble(system, q0, np.zeros(system.n), inputs=scene.inputs)
     undeformed = q0
     if scene.solver.initial_state == "static":
         q0, _ = static_equilibrium(system, q0, inputs=scene.inputs)
@@ -125,37 +146,93 @@ def build_plant(scene: Scene, *, cache_dir=None) -> Plant:
 
 
 def _sensor(spec, system: System, bld: _Builder, marker, joint_markers, undeformed):
-    """Sensor function; displacements are measured from the ``undeformed`` configuration."""
+    """Sensor function of a Sample; displacements are measured from ``undeformed``."""
     c = COMPONENTS.get(spec.component)
     if spec.kind == "position":
-        return lambda q, w, u, st: float(st[marker].p[c])
+        return lambda s: float(s.states[marker].p[c])
     if spec.kind == "velocity":
-        blocks = lambda w: system.marker_velocity_blocks(w)[marker]
-        return lambda q, w, u, st: float((st[marker].Jp @ blocks(w))[c])
+        return lambda s: float((s.states[marker].Jp @ s.velocities[marker])[c])
+    if spec.kind == "acceleration":
+        return _acceleration(system, marker, c)
     if spec.kind == "displacement":
         mk = system.markers[marker]
         if spec.frame == "body" and mk.node is not None:
             phi = system.bodies[mk.body].reduced.modes_t[mk.node][c]
-            return lambda q, w, u, st: float(phi @ q.a[mk.body])
+            return lambda s: float(phi @ s.q.a[mk.body])
         p0 = system.marker_states(undeformed)[marker].p[c]
-        return lambda q, w, u, st: float(st[marker].p[c] - p0)
+        return lambda s: float(s.states[marker].p[c] - p0)
     if spec.kind in ("joint_angle", "joint_rate"):
         i, j, kind = joint_markers[spec.joint]
         if kind is not JointKind.REVOLUTE:
             raise InputError("angle and rate sensors need a revolute joint", field=spec.name,
                              value=spec.joint)
         if spec.kind == "joint_angle":
-            return lambda q, w, u, st: revolute_angle(st[i], st[j])
-        def rate(q, w, u, st):
-            v = system.marker_velocity_blocks(w)
-            return float(st[i].C[:, 2] @ (st[j].Jr @ v[j] - st[i].Jr @ v[i]))
-        return rate
+            return lambda s: revolute_angle(s.states[i], s.states[j])
+        return lambda s: float(s.states[i].C[:, 2] @ (s.states[j].Jr @ s.velocities[j]
+                                                       - s.states[i].Jr @ s.velocities[i]))
+    if spec.kind == "reaction":
+        return _reaction(system, spec)
     if spec.kind == "modal":
         b = bld.names.index(spec.where.body)
         if spec.mode > system.bodies[b].n_modes:
             raise InputError(f"the body has {system.bodies[b].n_modes} modes", field=spec.name,
                              value=spec.mode)
-        return lambda q, w, u, st: float(q.a[b][spec.mode - 1])
+        return lambda s: float(s.q.a[b][spec.mode - 1])
+    if spec.kind == "stress":
+        return _stress(system, bld, spec)
     if spec.kind == "energy":
-        return lambda q, w, u, st: system.energy(q, w)[spec.component]
-    return lambda q, w, u, st: float(u[spec.signal])
+        return lambda s: system.energy(s.q, s.w)[spec.component]
+    return lambda s: float(s.inputs[spec.signal])
+
+
+def _acceleration(system: System, marker: int, c: int):
+    """a_P = Jp w_dot + J_dot_p w (the second term by central differences along w)."""
+    body = system.markers[marker].body
+    if body < 0:
+        return lambda s: 0.0
+    sl = system.body_slice(body)
+
+    def acc(s):
+        w_dot, _ = s.dynamics
+        eps = 1e-7 / max(1.0, np.abs(s.w).max())
+        jp = [system.marker_states(system.retract(s.q, e * s.w))[marker].Jp for e in (eps, -eps)]
+        return float((s.states[marker].Jp @ w_dot[sl] + (jp[0] - jp[1]) @ s.w[sl] / (2 * eps))[c])
+    return acc
+
+
+def _reaction(system: System, spec):
+    """Force [N] on body j of a joint, global axes: the multipliers of its dx, dy, dz rows."""
+    start = 0
+    for joint in system.joints:
+        if joint.name == spec.joint:
+            break
+        start += len(joint.equations)
+    if joint.kind is JointKind.PRISMATIC:
+        raise InputError("reaction sensors need a joint with a coincident point", field=spec.name,
+                         value=spec.joint)
+    row = start + COMPONENTS[spec.component]
+    active = np.flatnonzero(system.active_rows == row)
+    if active.size == 0:
+        raise InputError("this reaction component was removed as a redundant constraint, so it "
+                         "is not unique", field=spec.name, value=spec.joint)
+    k = int(active[0])
+    return lambda s: float(s.dynamics[1][k])
+
+
+def _stress(system: System, bld: _Builder, spec):
+    """Recovered stress at the element nearest ``at``: the largest fibre stress of a beam
+    (at the nearer element end), or the von Mises stress on a shell surface [Pa]."""
+    b = bld.names.index(spec.where.body)
+    red = system.bodies[b].reduced
+    kinds = [k for k in ("beam", "shell") if red is not None and f"{k}_centres" in red.stress]
+    if not kinds:
+        raise InputError("the body has no stress recovery (rigid, imported, or sections "
+                         "without extreme fibre distances)", field=spec.name, value=spec.where.body)
+    at = np.asarray(spec.where.at, float)
+    distance = {k: np.linalg.norm(red.stress[f"{k}_centres"] - at, axis=1) for k in kinds}
+    kind = min(kinds, key=lambda k: distance[k].min())
+    shapes = red.stress[f"{kind}_stress"][int(np.argmin(distance[kind]))]   # (2, 3, m)
+    if kind == "beam":      # largest |N/A| + |Mz cy/Iz| + |My cz/Iy| of the two ends
+        return lambda s: float(np.abs(shapes @ s.q.a[b]).sum(axis=1).max())
+    surface = 0 if spec.component == "top" else 1
+    return lambda s: float(von_mises((shapes[surface] @ s.q.a[b])[:, None])[0])

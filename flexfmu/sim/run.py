@@ -98,11 +98,11 @@ def simulate(scene: Scene, *, plant: Plant | None = None, progress: bool = False
             raise SimulationFailed(f"{scene.file}: {exc}", result()) from None
         s = integ.state
         if pid is not None and _on_grid(t, sample_every):
-            y = plant.measure(s.q, s.w, integ.inputs)[ctrl.sensor]
+            y = plant.measure(s.q, s.w, integ.inputs, t)[ctrl.sensor]
             integ.inputs[ctrl.output] = pid.update(y)
         if _on_grid(t, scene.output.interval):
             watch.check(t, s.q)
-            values = plant.measure(s.q, s.w, integ.inputs)
+            values = plant.measure(s.q, s.w, integ.inputs, t)
             for name in record:
                 record[name].append(values[name])
             recorded_t.append(t)

@@ -1,0 +1,180 @@
+"""Joints, prescribed motion, spring-dampers and sensors against hand mechanics."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexfmu.errors import InputError
+from flexfmu.integrate.static import static_equilibrium
+from flexfmu.scene import load_scene
+from flexfmu.sim.plant import build_plant
+from flexfmu.sim.run import simulate
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+BOB = """
+[scene]
+name = "t"
+gravity = [0.0, -9.81, 0.0]
+
+[bodies.bob]
+type = "rigid"
+mass = 2.0
+inertia = [0.01, 0.01, 0.01]
+position = [POSITION]
+"""
+OUT = """
+[solver]
+step = 1e-4
+rho_inf = 1.0
+
+[output]
+end_time = END
+interval = 1e-2
+"""
+
+
+def scene(tmp_path, text, position="1.0, 0.0, 0.0", end="0.5"):
+    path = tmp_path / "s.toml"
+    path.write_text(BOB.replace("POSITION", position) + text + OUT.replace("END", end))
+    return load_scene(path)
+
+
+def sensor(name, kind, **keys):
+    body = "".join(f"\n{k} = {v!r}".replace("'", '"') for k, v in keys.items())
+    return f'\n[[sensors]]\nname = "{name}"\ntype = "{kind}"{body}\n'
+
+
+def test_prescribed_rotation_reaction_and_acceleration(tmp_path):
+    """Bob on a 1 m arm driven at omega = 3 rad/s: the joint must supply m (a - g) with
+    a = -omega^2 r, and the angle is the prescribed one."""
+    omega = 3.0
+    text = f"""
+[[joints]]
+name = "pin"
+type = "revolute"
+body_i = "ground"
+body_j = "bob"
+at = [0.0, 0.0, 0.0]
+at_j = [0.0, 0.0, 0.0]
+motion = {{ type = "table", times = [0.0, 10.0], values = [0.0, {10 * omega}] }}
+""" + sensor("angle", "joint_angle", joint="pin") + \
+        "".join(sensor(f"f{c}", "reaction", joint="pin", component=c) for c in "xy") + \
+        "".join(sensor(f"a{c}", "acceleration", body="bob", at=[1.0, 0.0, 0.0], component=c)
+                for c in "xy") + \
+        "".join(sensor(f"p{c}", "position", body="bob", at=[1.0, 0.0, 0.0], component=c) for c in "xy")
+    r = simulate(scene(tmp_path, text))
+    theta = omega * r.t
+    assert np.allclose(np.unwrap(r.values["angle"]), theta, atol=1e-9)
+    late = r.t > 0.05
+    p = np.stack([r.values["px"], r.values["py"]])
+    a = np.stack([r.values["ax"], r.values["ay"]])
+    assert np.allclose(a[:, late], -omega**2 * p[:, late], atol=1e-5)
+    f = np.stack([r.values["fx"], r.values["fy"]])
+    expected = 2.0 * (a - np.array([[0.0], [-9.81]]))
+    assert np.allclose(f[:, late], expected[:, late], atol=1e-4)
+
+
+def test_prismatic_slide_on_an_incline(tmp_path):
+    text = """
+[[joints]]
+name = "slide"
+type = "prismatic"
+body_i = "ground"
+body_j = "bob"
+at = [0.0, 0.0, 0.0]
+at_j = [0.0, 0.0, 0.0]
+axis = [1.0, -1.0, 0.0]
+""" + sensor("x", "position", body="bob", at=[0.0, 0.0, 0.0], component="x") + \
+        sensor("y", "position", body="bob", at=[0.0, 0.0, 0.0], component="y")
+    r = simulate(scene(tmp_path, text, position="0.0, 0.0, 0.0"))
+    s = 0.5 * 9.81 / np.sqrt(2) * r.t**2          # along the incline
+    assert np.allclose(r.values["x"], s / np.sqrt(2), atol=1e-9)
+    assert np.allclose(r.values["y"], -s / np.sqrt(2), atol=1e-9)
+
+
+def test_spherical_pendulum_keeps_length_and_energy(tmp_path):
+    text = """
+[[joints]]
+name = "ball"
+type = "spherical"
+body_i = "ground"
+body_j = "bob"
+at = [0.0, 0.0, 0.0]
+at_j = [0.0, 0.0, 0.0]
+
+[[loads]]                                 # a sideways kick for 0.1 s: a 3D swing
+name = "kick"
+type = "force"
+body = "bob"
+at = [1.0, 0.0, 0.0]
+direction = [0.0, 0.0, 1.0]
+signal = { type = "table", times = [0.0, 0.1, 0.1001, 1.0], values = [20.0, 20.0, 0.0, 0.0] }
+""" + "".join(sensor(c, "position", body="bob", at=[1.0, 0.0, 0.0], component=c) for c in "xyz") \
+        + sensor("e", "energy")
+    r = simulate(scene(tmp_path, text, end="1.0"))
+    radius = np.sqrt(r.values["x"] ** 2 + r.values["y"] ** 2 + r.values["z"] ** 2)
+    assert np.abs(radius - 1.0).max() < 1e-9
+    after = r.t >= 0.2
+    assert np.ptp(r.values["e"][after]) < 1e-4 * np.abs(r.values["e"][after]).max()
+    assert np.abs(r.values["z"]).max() > 0.05
+
+
+def test_spring_mass_period(tmp_path):
+    """2 kg on a 800 N/m spring along a frictionless slide: period 2 pi sqrt(m/k)."""
+    text = """
+[scene.placeholder]
+""".replace("[scene.placeholder]\n", "") + """
+[[joints]]
+name = "slide"
+type = "prismatic"
+body_i = "ground"
+body_j = "bob"
+at = [0.0, 0.0, 0.0]
+at_j = [0.0, 0.0, 0.0]
+axis = [1.0, 0.0, 0.0]
+
+[[loads]]
+name = "spring"
+type = "spring_damper"
+body_i = "ground"
+at_i = [-1.0, 0.0, 0.0]
+body_j = "bob"
+at_j = [0.0, 0.0, 0.0]
+stiffness = 800.0
+length = 0.9
+""" + sensor("x", "position", body="bob", at=[0.0, 0.0, 0.0], component="x")
+    r = simulate(scene(tmp_path, text, position="0.0, 0.0, 0.0", end="1.0"))
+    x = r.values["x"]
+    amplitude, period = 0.1, 2 * np.pi * np.sqrt(2.0 / 800.0)
+    assert np.allclose(x, -amplitude + amplitude * np.cos(2 * np.pi * r.t / period), atol=2e-5)
+
+
+def test_beam_stress_sensor_against_bending_moment(tmp_path):
+    """B1 held statically: at x = 0.5 m M = F/2 x = 25 N m, sigma = M c / I = 1.5e7 Pa."""
+    text = (SCENARIOS / "beam_static.toml").read_text().replace("count = 10", "count = 30") + \
+        sensor("sigma", "stress", body="beam", at=[0.5, 0.0, 0.0])
+    path = tmp_path / "b.toml"
+    path.write_text(text)
+    plant = build_plant(load_scene(path))
+    q, _ = static_equilibrium(plant.system, plant.q0)
+    sigma = plant.measure(q, np.zeros(plant.system.n), {})["sigma"]
+    # the element ending nearest 0.5 m spans 0.4..0.5: its larger end moment is at 0.5 m
+    assert sigma == pytest.approx(25.0 * 0.005 / 8.3333e-9, rel=0.01)
+
+
+def test_sensor_errors(tmp_path):
+    text = """
+[[joints]]
+name = "ball"
+type = "spherical"
+body_i = "ground"
+body_j = "bob"
+at = [0.0, 0.0, 0.0]
+at_j = [0.0, 0.0, 0.0]
+motion = { type = "constant", value = 0.0 }
+"""
+    with pytest.raises(InputError, match="only revolute and prismatic"):
+        scene(tmp_path, text)
+    with pytest.raises(InputError, match="no stress recovery"):
+        build_plant(scene(tmp_path, sensor("s", "stress", body="bob", at=[1.0, 0.0, 0.0])))
