@@ -59,7 +59,8 @@ def cmd_run(args) -> int:
         return 1
     csv_path = result.write_csv(args.out / f"{source.stem}.csv")
     result.write_npz(args.out / f"{source.stem}.npz")
-    print(f"{scene.name}: {result.t.size} samples to {csv_path}")
+    print(f"{scene.name}: {result.t.size} samples to {csv_path}; largest constraint "
+          f"residual {result.max_constraint_residual:.2g}")
     for label in result.removed_constraints:
         print(f"  redundant constraint removed: {label}")
     if args.plot:

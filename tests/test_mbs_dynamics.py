@@ -101,3 +101,29 @@ def test_state_round_trip_is_bit_identical():
     second = integ.get_state()
     assert np.array_equal(first.q.r, second.q.r) and np.array_equal(first.w, second.w)
     assert np.array_equal(first.lam, second.lam)
+
+
+def test_error_controlled_step():
+    """The error falls with the tolerance; the controller rejects and retries steps."""
+    system, q0 = flexible_pendulum(n_modes=2, elements=6)
+    ref = run(system, q0, 1e-4, 0.5)[1][0].q.r[1]
+    errors, steps = [], []
+    for tol in (1e-5, 1e-7):
+        integ = GeneralizedAlpha(system, q0, np.zeros(system.n), step=1e-2, tolerance=tol)
+        integ.advance_to(0.5)
+        errors.append(np.linalg.norm(integ.state.q.r[1] - ref))
+        steps.append(integ.n_steps)
+        assert integ.state.t == pytest.approx(0.5, abs=1e-12)
+    assert errors[1] < errors[0] / 10 and steps[1] > steps[0]
+
+
+def test_jacobian_reuse_gives_the_same_answer():
+    system, q0 = flexible_pendulum(n_modes=2, elements=6)
+    """Both converge to the Newton tolerance; with 1e-13 they agree to ~1e-11 m."""
+    a = GeneralizedAlpha(system, q0, np.zeros(system.n), step=1e-3, newton_tol=1e-13)
+    b = GeneralizedAlpha(system, q0, np.zeros(system.n), step=1e-3, newton_tol=1e-13,
+                         reuse_across_steps=True)
+    a.advance_to(0.3)
+    b.advance_to(0.3)
+    assert b.n_factorizations < a.n_factorizations / 5
+    assert np.abs(a.state.q.r[1] - b.state.q.r[1]).max() < 1e-10

@@ -35,6 +35,7 @@ def test_100_seconds_of_damped_free_swing_stay_bounded(tmp_path):
     assert np.all(np.isfinite(radius))
     assert np.abs(radius - 2.0).max() < 0.01              # the tip stays on its circle
     assert r.values["tip_y"].max() < 1e-3                 # never above the start height
+    assert r.max_constraint_residual < 1e-9
 
 
 def test_step_ten_times_the_highest_mode_period(tmp_path):

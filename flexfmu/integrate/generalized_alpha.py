@@ -13,7 +13,12 @@ updated on the group: A_{n+1} = A_n exp(h dq)). Per step, with dq the unknown in
 Newton iterates on (dq, lambda) with the scaled iteration matrix
 [[M + gamma'/beta' D + K/beta', Phi_q^T], [Phi_q, 0]] (beta' = (1 - alpha_m) /
 (h^2 beta (1 - alpha_f)), gamma' = gamma / (h beta)), the constraint rows scaled so that
-the matrix stays well conditioned for small h.
+the matrix stays well conditioned for small h. Its LU factors are reused over iterations
+and steps (a chord method) and renewed when convergence slows or h changes.
+
+With a ``tolerance`` the step size is controlled by the local error estimate of Zienkiewicz
+& Xie (Earthquake Eng. Struct. Dyn. 20 (1991) 871-887) for Newmark-type methods,
+e = h^2 (beta - 1/6) (w_dot_{n+1} - w_dot_n), measured in the q increments.
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg as sla
 
 from ..errors import InputError, SolverError
 from ..mbs.system import Configuration, System
@@ -54,31 +60,44 @@ def coefficients(rho_inf: float):
 
 
 class GeneralizedAlpha:
-    """Fixed-step generalized-alpha integrator of a :class:`System`.
+    """Generalized-alpha integrator of a :class:`System`, fixed or error-controlled step.
 
     Parameters
     ----------
     system : System
     q0, w0 : consistent initial positions and velocities (see ``mbs.assembly``)
-    step : float, time step h [s]
+    step : float, time step h [s]; with a tolerance, the initial and largest step
     rho_inf : spectral radius at infinite frequency, 0 (most damping) .. 1 (none)
     newton_tol : tolerance on the Newton increment (in q units)
+    tolerance : local error tolerance per step (q units, mixed absolute/relative), or None
+        for a fixed step
+    reuse_across_steps : keep the iteration matrix's LU from step to step (pays off when
+        the system is large and a factorization costs more than a residual)
     inputs : dict of named input values, held over each step (zero-order hold)
     """
 
+    SLOW_CONTRACTION = 0.1      # |delta_k| / |delta_k-1| above which the LU is renewed
+    MIN_STEP = 1e-9             # s
+
     def __init__(self, system: System, q0: Configuration, w0: np.ndarray, *, t0: float = 0.0,
                  step: float = 1e-3, rho_inf: float = 0.8, newton_tol: float = 1e-10,
-                 max_iterations: int = 30, inputs: dict | None = None):
+                 max_iterations: int = 30, tolerance: float | None = None,
+                 reuse_across_steps: bool = False, inputs: dict | None = None):
         if not (np.isfinite(step) and step > 0):
             raise InputError("must be finite and > 0", field="step", value=step)
+        if tolerance is not None and not (np.isfinite(tolerance) and tolerance > 0):
+            raise InputError("must be finite and > 0", field="tolerance", value=tolerance)
         self.system = system
-        self.h = float(step)
+        self.h = self.h_max = float(step)
+        self.tolerance = tolerance
+        self.reuse_across_steps = reuse_across_steps
         self.am, self.af, self.gamma, self.beta = coefficients(rho_inf)
         self.newton_tol = newton_tol
         self.max_iterations = max_iterations
         self.inputs = dict(inputs or {})
-        self.n_steps = self.n_iterations = self.n_factorizations = 0
+        self.n_steps = self.n_iterations = self.n_factorizations = self.n_rejected = 0
         self._stiffness, self._damping = self._modal_blocks()
+        self._lu = None                 # (factors, h) of the iteration matrix
         w_dot, lam = system.accelerations(q0, np.asarray(w0, float), t0, self.inputs)
         self.state = IntegratorState(t0, q0.copy(), np.asarray(w0, float).copy(), w_dot,
                                      w_dot.copy(), lam)
@@ -98,16 +117,46 @@ class GeneralizedAlpha:
     def advance_to(self, t_end: float) -> None:
         """Step until t_end; the last step is shortened to land on it."""
         while self.state.t < t_end - 1e-12 * max(1.0, abs(t_end)):
-            self.step(min(self.h, t_end - self.state.t))
+            remaining = t_end - self.state.t
+            if self.tolerance is None:
+                self.step(min(self.h, remaining))
+            else:
+                self._controlled_step(remaining)
 
     def step(self, h: float | None = None) -> None:
         """One step of size h (default: the set step). Raises SolverError on failure."""
-        h = self.h if h is None else float(h)
+        self.state, _ = self._attempt(self.h if h is None else float(h))
+        self.n_steps += 1
+
+    # --- the method -------------------------------------------------------------------
+
+    def _controlled_step(self, remaining: float) -> None:
+        while True:
+            h = min(self.h, remaining)
+            try:
+                new, err = self._attempt(h)
+            except SolverError:
+                err, new = np.inf, None
+            if err <= 1.0:
+                self.state = new
+                self.n_steps += 1
+                grow = 2.0 if err == 0 else min(2.0, 0.9 * err ** (-1.0 / 3.0))
+                if h == self.h:                   # not a step shortened to hit t_end
+                    self.h = min(self.h_max, h * max(1.0, grow))
+                return
+            self.n_rejected += 1
+            self.h = h * (0.25 if not np.isfinite(err) else max(0.2, 0.9 * err ** (-1.0 / 3.0)))
+            if self.h < self.MIN_STEP:
+                raise SolverError(f"t = {self.state.t:.6g} s: step size fell below "
+                                  f"{self.MIN_STEP:g} s (error {err:.3g} times the tolerance)")
+
+    def _attempt(self, h: float):
+        """Solve one step of size h from the current state; returns (new state, error
+        estimate relative to the tolerance, 0 without one). The state is left unchanged."""
         sys_, s = self.system, self.state
         am, af, gamma, beta = self.am, self.af, self.gamma, self.beta
         t1 = s.t + h
         bprime = (1 - am) / (h * h * beta * (1 - af))
-        gprime = gamma / (h * beta)
         acc_part = s.w + h * (0.5 - beta) * s.acc
 
         def kinematics(dq):
@@ -116,12 +165,14 @@ class GeneralizedAlpha:
             w_dot = ((1 - am) * acc + am * s.acc - af * s.w_dot) / (1 - af)
             return acc, w, w_dot
 
-        # predictor: w_dot_{n+1} = 0
-        acc0 = (af * s.w_dot - am * s.acc) / (1 - am)
+        acc0 = (af * s.w_dot - am * s.acc) / (1 - am)          # predictor: w_dot_{n+1} = 0
         dq = acc_part + h * beta * acc0
         lam = s.lam.copy()
         n = sys_.n
         scale = 1.0 + np.abs(h * dq).max()
+        previous = None
+        if not self.reuse_across_steps:
+            self._lu = None
         for it in range(self.max_iterations):
             acc, w, w_dot = kinematics(dq)
             q = sys_.retract(s.q, h * dq)
@@ -131,34 +182,44 @@ class GeneralizedAlpha:
             res = M @ w_dot - sys_.forces(q, w, t1, self.inputs, states) + J.T @ lam
             if not (np.all(np.isfinite(res)) and np.all(np.isfinite(phi))):
                 raise SolverError(f"t = {t1:.6g} s: non-finite residual in Newton iteration {it}")
-            S = M + (gprime / bprime) * self._damping + self._stiffness / bprime
-            nc = phi.size
-            K = np.zeros((n + nc, n + nc))
-            K[:n, :n] = S
-            K[:n, n:] = J.T
-            K[n:, :n] = J
-            rhs = -np.concatenate([res / bprime, phi])
-            try:
-                delta = np.linalg.solve(K, rhs)
-            except np.linalg.LinAlgError:
-                raise SolverError(f"t = {t1:.6g} s: singular iteration matrix (redundant or "
-                                  "inconsistent constraints)") from None
+            if self._lu is None or self._lu[1] != h:
+                self._factorize(M, J, h, bprime)
+            delta = sla.lu_solve(self._lu[0], -np.concatenate([res / bprime, phi]))
             self.n_iterations += 1
-            self.n_factorizations += 1
             dq = dq + delta[:n] / h
             lam = lam + bprime * delta[n:]
-            if np.abs(delta[:n]).max() <= self.newton_tol * scale:
+            size = np.abs(delta[:n]).max()
+            if size <= self.newton_tol * scale:
                 break
+            if previous is not None and size > self.SLOW_CONTRACTION * previous:
+                self._lu = None                    # stale iteration matrix: renew it
+            previous = size
         else:
+            self._lu = None
             raise SolverError(f"t = {t1:.6g} s: Newton did not converge in "
                               f"{self.max_iterations} iterations (step {h:.3g} s)")
         acc, w, w_dot = kinematics(dq)
         if not (np.all(np.isfinite(w)) and np.all(np.isfinite(w_dot)) and np.all(np.isfinite(lam))):
             raise SolverError(f"t = {t1:.6g} s: the step produced non-finite values")
-        self.state = IntegratorState(t1, sys_.retract(s.q, h * dq), w, w_dot, acc, lam)
-        self.n_steps += 1
+        err = 0.0
+        if self.tolerance is not None:
+            e = h * h * abs(beta - 1.0 / 6.0) * (w_dot - s.w_dot)
+            err = float(np.abs(e).max() / (self.tolerance * (1.0 + np.abs(h * dq).max())))
+        return IntegratorState(t1, sys_.retract(s.q, h * dq), w, w_dot, acc, lam), err
 
-    # --- helpers ----------------------------------------------------------------------
+    def _factorize(self, M, J, h, bprime):
+        gprime = self.gamma / (h * self.beta)
+        n, nc = self.system.n, J.shape[0]
+        K = np.zeros((n + nc, n + nc))
+        K[:n, :n] = M + (gprime / bprime) * self._damping + self._stiffness / bprime
+        K[:n, n:] = J.T
+        K[n:, :n] = J
+        factors = sla.lu_factor(K, check_finite=False)
+        if np.any(np.diag(factors[0]) == 0):
+            raise SolverError(f"singular iteration matrix at h = {h:.3g} s (redundant or "
+                              "inconsistent constraints)")
+        self._lu = (factors, h)
+        self.n_factorizations += 1
 
     def _modal_blocks(self):
         """Constant modal stiffness and damping placed on the system's modal rows."""

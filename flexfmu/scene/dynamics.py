@@ -70,6 +70,8 @@ class SolverSpec:
     rtol: float = 1e-8
     atol: float = 1e-10
     max_step: float | None = None          # None: no limit
+    tolerance: float | None = None         # generalized-alpha error control; None: fixed step
+    reuse_jacobian: bool = False
 
 
 @dataclass(frozen=True)
@@ -195,7 +197,9 @@ def read_solver(t: Table | None) -> SolverSpec:
                       t.number("newton_tol", 1e-10, positive=True),
                       t.string("initial_state", "assembled", choices=("assembled", "static")),
                       t.number("rtol", 1e-8, positive=True), t.number("atol", 1e-10, positive=True),
-                      t.number("max_step", None, positive=True))
+                      t.number("max_step", None, positive=True),
+                      t.number("tolerance", None, positive=True),
+                      t.boolean("reuse_jacobian", False))
     if spec.rho_inf > 1:
         raise t.error("rho_inf", "must lie in [0, 1]", spec.rho_inf)
     t.done()

@@ -20,12 +20,14 @@ from .watch import DeformationWatch
 
 @dataclass(frozen=True)
 class Result:
-    """Sensor histories: ``t`` (k,) [s] and ``values`` name -> (k,)."""
+    """Sensor histories: ``t`` (k,) [s] and ``values`` name -> (k,); the constraint
+    equations removed as redundant, and the largest constraint residual at the samples."""
 
     name: str
     t: np.ndarray
     values: dict
     removed_constraints: tuple = ()
+    max_constraint_residual: float = 0.0
 
     def write_csv(self, path) -> Path:
         path = Path(path)
@@ -61,7 +63,9 @@ def make_integrator(plant: Plant):
     s = plant.scene.solver
     if s.method == "generalized_alpha":
         return GeneralizedAlpha(plant.system, plant.q0, plant.w0, step=s.step,
-                                rho_inf=s.rho_inf, newton_tol=s.newton_tol, inputs=plant.inputs)
+                                rho_inf=s.rho_inf, newton_tol=s.newton_tol,
+                                tolerance=s.tolerance, reuse_across_steps=s.reuse_jacobian,
+                                inputs=plant.inputs)
     return PartitionedODE(plant.system, plant.q0, plant.w0, method=s.method, rtol=s.rtol,
                           atol=s.atol, max_step=s.max_step or np.inf, inputs=plant.inputs)
 
@@ -84,11 +88,12 @@ def simulate(scene: Scene, *, plant: Plant | None = None, progress: bool = False
     watch = DeformationWatch(plant.system)
     record = {name: [] for name in plant.sensors}
     recorded_t = []
+    drift = [0.0]
     bar = tqdm(total=float(out_t[-1]), disable=not progress, delay=1.0, unit="s",
                bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s [{elapsed}<{remaining}]")
     def result():
         return Result(scene.name, np.array(recorded_t), {k: np.array(v) for k, v in record.items()},
-                      tuple(plant.removed_constraints))
+                      tuple(plant.removed_constraints), max(drift))
 
     for t in events:
         try:
@@ -102,6 +107,8 @@ def simulate(scene: Scene, *, plant: Plant | None = None, progress: bool = False
             integ.inputs[ctrl.output] = pid.update(y)
         if _on_grid(t, scene.output.interval):
             watch.check(t, s.q)
+            phi, _ = plant.system.constraints(s.q, t=t, inputs=integ.inputs)
+            drift.append(float(np.abs(phi).max()) if phi.size else 0.0)
             values = plant.measure(s.q, s.w, integ.inputs, t)
             for name in record:
                 record[name].append(values[name])
