@@ -1,7 +1,11 @@
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from flexfmu.fe import BeamSection, Material
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 
 STEEL = Material(density=7700.0, youngs_modulus=207e9, poisson_ratio=0.3)
 
@@ -20,3 +24,14 @@ def thin_section():
 def loglog_slope(h, err):
     """Least-squares slope of log(err) against log(h)."""
     return float(np.polyfit(np.log(h), np.log(err), 1)[0])
+
+
+def scenario_variant(tmp_path, name, *replacements) -> Path:
+    """A copy of scenarios/<name> in tmp_path with text replacements (each must match)."""
+    text = (SCENARIOS / name).read_text()
+    for old, new in replacements:
+        assert old in text, old
+        text = text.replace(old, new)
+    path = tmp_path / name
+    path.write_text(text)
+    return path

@@ -1,7 +1,5 @@
 """Joints, prescribed motion, spring-dampers and sensors against hand mechanics."""
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -11,7 +9,8 @@ from flexfmu.scene import load_scene
 from flexfmu.sim.plant import build_plant
 from flexfmu.sim.run import simulate
 
-SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+from conftest import SCENARIOS
+
 BOB = """
 [scene]
 name = "t"
@@ -40,6 +39,13 @@ def scene(tmp_path, text, position="1.0, 0.0, 0.0", end="0.5"):
     return load_scene(path)
 
 
+def joint(name, kind, **keys):
+    """A joint between ground and the bob at the origin."""
+    extra = "".join(f"\n{k} = {v}" for k, v in keys.items())
+    return (f'\n[[joints]]\nname = "{name}"\ntype = "{kind}"\nbody_i = "ground"\nbody_j = "bob"'
+            f"\nat = [0.0, 0.0, 0.0]\nat_j = [0.0, 0.0, 0.0]{extra}\n")
+
+
 def sensor(name, kind, **keys):
     body = "".join(f"\n{k} = {v!r}".replace("'", '"') for k, v in keys.items())
     return f'\n[[sensors]]\nname = "{name}"\ntype = "{kind}"{body}\n'
@@ -49,16 +55,8 @@ def test_prescribed_rotation_reaction_and_acceleration(tmp_path):
     """Bob on a 1 m arm driven at omega = 3 rad/s: the joint must supply m (a - g) with
     a = -omega^2 r, and the angle is the prescribed one."""
     omega = 3.0
-    text = f"""
-[[joints]]
-name = "pin"
-type = "revolute"
-body_i = "ground"
-body_j = "bob"
-at = [0.0, 0.0, 0.0]
-at_j = [0.0, 0.0, 0.0]
-motion = {{ type = "table", times = [0.0, 10.0], values = [0.0, {10 * omega}] }}
-""" + sensor("angle", "joint_angle", joint="pin") + \
+    text = joint("pin", "revolute",
+                 motion=f'{{ type = "table", times = [0.0, 10.0], values = [0.0, {10 * omega}] }}') + sensor("angle", "joint_angle", joint="pin") + \
         "".join(sensor(f"f{c}", "reaction", joint="pin", component=c) for c in "xy") + \
         "".join(sensor(f"a{c}", "acceleration", body="bob", at=[1.0, 0.0, 0.0], component=c)
                 for c in "xy") + \
@@ -76,16 +74,7 @@ motion = {{ type = "table", times = [0.0, 10.0], values = [0.0, {10 * omega}] }}
 
 
 def test_prismatic_slide_on_an_incline(tmp_path):
-    text = """
-[[joints]]
-name = "slide"
-type = "prismatic"
-body_i = "ground"
-body_j = "bob"
-at = [0.0, 0.0, 0.0]
-at_j = [0.0, 0.0, 0.0]
-axis = [1.0, -1.0, 0.0]
-""" + sensor("x", "position", body="bob", at=[0.0, 0.0, 0.0], component="x") + \
+    text = joint("slide", "prismatic", axis="[1.0, -1.0, 0.0]") + sensor("x", "position", body="bob", at=[0.0, 0.0, 0.0], component="x") + \
         sensor("y", "position", body="bob", at=[0.0, 0.0, 0.0], component="y")
     r = simulate(scene(tmp_path, text, position="0.0, 0.0, 0.0"))
     s = 0.5 * 9.81 / np.sqrt(2) * r.t**2          # along the incline
@@ -94,15 +83,7 @@ axis = [1.0, -1.0, 0.0]
 
 
 def test_spherical_pendulum_keeps_length_and_energy(tmp_path):
-    text = """
-[[joints]]
-name = "ball"
-type = "spherical"
-body_i = "ground"
-body_j = "bob"
-at = [0.0, 0.0, 0.0]
-at_j = [0.0, 0.0, 0.0]
-
+    text = joint("ball", "spherical") + """
 [[loads]]                                 # a sideways kick for 0.1 s: a 3D swing
 name = "kick"
 type = "force"
@@ -120,20 +101,11 @@ signal = { type = "table", times = [0.0, 0.1, 0.1001, 1.0], values = [20.0, 20.0
     assert np.abs(r.values["z"]).max() > 0.05
 
 
-def test_spring_mass_period(tmp_path):
-    """2 kg on a 800 N/m spring along a frictionless slide: period 2 pi sqrt(m/k)."""
-    text = """
-[scene.placeholder]
-""".replace("[scene.placeholder]\n", "") + """
-[[joints]]
-name = "slide"
-type = "prismatic"
-body_i = "ground"
-body_j = "bob"
-at = [0.0, 0.0, 0.0]
-at_j = [0.0, 0.0, 0.0]
-axis = [1.0, 0.0, 0.0]
-
+@pytest.mark.parametrize("c", [0.0, 8.0])
+def test_spring_mass_period_and_damping(tmp_path, c):
+    """2 kg on an 800 N/m spring along a frictionless slide: x(t) of the damped oscillator
+    with omega_n = sqrt(k/m), zeta = c / (2 sqrt(k m))."""
+    text = joint("slide", "prismatic", axis="[1.0, 0.0, 0.0]") + """
 [[loads]]
 name = "spring"
 type = "spring_damper"
@@ -143,11 +115,14 @@ body_j = "bob"
 at_j = [0.0, 0.0, 0.0]
 stiffness = 800.0
 length = 0.9
-""" + sensor("x", "position", body="bob", at=[0.0, 0.0, 0.0], component="x")
+damping = C
+""".replace("C", repr(c)) + sensor("x", "position", body="bob", at=[0.0, 0.0, 0.0], component="x")
     r = simulate(scene(tmp_path, text, position="0.0, 0.0, 0.0", end="1.0"))
-    x = r.values["x"]
-    amplitude, period = 0.1, 2 * np.pi * np.sqrt(2.0 / 800.0)
-    assert np.allclose(x, -amplitude + amplitude * np.cos(2 * np.pi * r.t / period), atol=2e-5)
+    wn, zeta = np.sqrt(800.0 / 2.0), c / (2 * np.sqrt(800.0 * 2.0))
+    wd = wn * np.sqrt(1 - zeta**2)
+    x0 = -0.1                                  # stretched by 0.1 m: x -> -0.1 at rest
+    exact = x0 - x0 * np.exp(-zeta * wn * r.t) * (np.cos(wd * r.t) + zeta * wn / wd * np.sin(wd * r.t))
+    assert np.abs(r.values["x"] - exact).max() < 2e-5
 
 
 def test_beam_stress_sensor_against_bending_moment(tmp_path):
@@ -164,17 +139,26 @@ def test_beam_stress_sensor_against_bending_moment(tmp_path):
 
 
 def test_sensor_errors(tmp_path):
-    text = """
-[[joints]]
-name = "ball"
-type = "spherical"
-body_i = "ground"
-body_j = "bob"
-at = [0.0, 0.0, 0.0]
-at_j = [0.0, 0.0, 0.0]
-motion = { type = "constant", value = 0.0 }
-"""
+    text = joint("ball", "spherical", motion='{ type = "constant", value = 0.0 }')
     with pytest.raises(InputError, match="only revolute and prismatic"):
         scene(tmp_path, text)
     with pytest.raises(InputError, match="no stress recovery"):
         build_plant(scene(tmp_path, sensor("s", "stress", body="bob", at=[1.0, 0.0, 0.0])))
+
+
+def test_modal_damping_ratio_decay(tmp_path):
+    """B1 with a 5 % modal damping ratio: the first modal coordinate is the damped
+    single-mode step response q_st (1 - exp(-zeta w t) (cos w_d t + zeta w / w_d sin w_d t))."""
+    text = (SCENARIOS / "beam_static.toml").read_text().replace(
+        "count = 10", "count = 10\ndamping = { ratio = 0.05 }") + sensor("q1", "modal", body="beam", mode=1)
+    path = tmp_path / "b.toml"
+    path.write_text(text)
+    scene = load_scene(path)
+    plant = build_plant(scene)
+    q_static = static_equilibrium(plant.system, plant.q0)[0].a[0][0]
+    w = np.sqrt(plant.system.bodies[0].stiffness[0])
+    r = simulate(scene, plant=plant)
+    zeta, t = 0.05, r.t
+    wd = w * np.sqrt(1 - zeta**2)
+    exact = q_static * (1 - np.exp(-zeta * w * t) * (np.cos(wd * t) + zeta * w / wd * np.sin(wd * t)))
+    assert np.abs(r.values["q1"] - exact).max() < 1e-3 * abs(q_static)

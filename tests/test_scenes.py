@@ -10,19 +10,12 @@ from flexfmu.cli import main
 from flexfmu.fe import node_at, solve_static
 from flexfmu.scene import load_scene
 from flexfmu.sim.run import simulate
+from conftest import SCENARIOS, scenario_variant
 from reference import beam_centre_harmonic, beam_centre_step, plate_full_newmark
-
-SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 
 
 def scene_variant(tmp_path, name, *replacements):
-    text = (SCENARIOS / name).read_text()
-    for old, new in replacements:
-        assert old in text, old
-        text = text.replace(old, new)
-    path = tmp_path / name
-    path.write_text(text)
-    return load_scene(path)
+    return load_scene(scenario_variant(tmp_path, name, *replacements))
 
 
 def peak_error(y, ref):

@@ -1,8 +1,6 @@
 """Numerical stability: long runs, large steps, extreme loads."""
 
 import csv
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -12,17 +10,8 @@ from flexfmu.sim.plant import build_plant
 from flexfmu.sim.run import SimulationFailed, simulate
 from flexfmu.sim.watch import DeformationWarning
 
-SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
-
-
-def variant(tmp_path, name, *replacements):
-    text = (SCENARIOS / name).read_text()
-    for old, new in replacements:
-        assert old in text, old
-        text = text.replace(old, new)
-    path = tmp_path / name
-    path.write_text(text)
-    return path
+from conftest import SCENARIOS
+from conftest import scenario_variant as variant
 
 
 def test_100_seconds_of_damped_free_swing_stay_bounded(tmp_path):

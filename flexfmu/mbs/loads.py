@@ -12,29 +12,19 @@ import numpy as np
 
 
 @dataclass(frozen=True)
-class MarkerForce:
-    """Global force direction (3,) [N per unit signal] times signal(t) at a marker."""
+class MarkerLoad:
+    """A global force [N] (or, with ``torque``, a moment [N m]) at a marker: ``direction``
+    (3,) per unit signal times signal(t)."""
     name: str
     marker: int
     direction: np.ndarray
     signal: object
+    torque: bool = False
 
     def apply(self, states, t, inputs, add):
-        s = self.signal(t, inputs)
-        add(self.marker, states[self.marker].Jp.T @ (s * self.direction))
-
-
-@dataclass(frozen=True)
-class MarkerTorque:
-    """Global torque direction (3,) [N m per unit signal] times signal(t) at a marker."""
-    name: str
-    marker: int
-    direction: np.ndarray
-    signal: object
-
-    def apply(self, states, t, inputs, add):
-        s = self.signal(t, inputs)
-        add(self.marker, states[self.marker].Jr.T @ (s * self.direction))
+        st = states[self.marker]
+        jacobian = st.Jr if self.torque else st.Jp
+        add(self.marker, jacobian.T @ (self.signal(t, inputs) * self.direction))
 
 
 @dataclass(frozen=True)

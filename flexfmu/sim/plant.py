@@ -128,8 +128,8 @@ def build_plant(scene: Scene, *, cache_dir=None) -> Plant:
             loads.append(L.SpringDamper(spec.name, i, j, spec.stiffness, spec.damping, length))
         else:
             m = bld.marker(spec.where, field_name=f"loads.{spec.name}.at")
-            cls = L.MarkerForce if spec.kind == "force" else L.MarkerTorque
-            loads.append(cls(spec.name, m, np.asarray(spec.direction, float), spec.signal))
+            loads.append(L.MarkerLoad(spec.name, m, np.asarray(spec.direction, float),
+                                      spec.signal, torque=spec.kind == "torque"))
     sensor_markers = {s.name: bld.marker(s.where, field_name=f"sensors.{s.name}.at")
                       for s in scene.sensors
                       if s.kind in ("position", "velocity", "acceleration", "displacement")}
