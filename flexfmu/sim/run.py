@@ -89,7 +89,8 @@ def simulate(scene: Scene, *, plant: Plant | None = None, progress: bool = False
     record = {name: [] for name in plant.sensors}
     recorded_t = []
     drift = [0.0]
-    bar = tqdm(total=float(out_t[-1]), disable=not progress, delay=1.0, unit="s",
+    # disable=None: tqdm shows the bar on a terminal only
+    bar = tqdm(total=float(out_t[-1]), disable=None if progress else True, delay=1.0, unit="s",
                bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s [{elapsed}<{remaining}]")
     def result():
         return Result(scene.name, np.array(recorded_t), {k: np.array(v) for k, v in record.items()},
