@@ -12,31 +12,36 @@ from .model import DOF_NAMES, FEModel
 DOF_GROUPS = {"all": DOF_NAMES, "translations": DOF_NAMES[:3], "rotations": DOF_NAMES[3:]}
 
 
-def _tolerance(model: FEModel, tol: float | None) -> float:
-    extent = float(np.ptp(model.coords, axis=0).max()) if model.n_nodes > 1 else 1.0
+def _tolerance(coords: np.ndarray, tol: float | None) -> float:
+    extent = float(np.ptp(coords, axis=0).max()) if coords.shape[0] > 1 else 1.0
     return 1e-6 * max(extent, 1e-12) if tol is None else float(tol)
 
 
-def node_at(model: FEModel, point, *, tol: float | None = None) -> int:
+def nearest_node(coords: np.ndarray, node_ids: np.ndarray, point, *, tol: float | None = None,
+                 where: str = "") -> int:
     """Index of the node at ``point`` [m]; error if none lies within ``tol``
-    (default 1e-6 of the model's extent)."""
+    (default 1e-6 of the extent of ``coords``)."""
     p = np.asarray(point, float)
     if p.shape != (3,) or not np.all(np.isfinite(p)):
-        raise InputError("must be three finite numbers [m]", where=model.source, field="at",
-                         value=point)
-    dist = np.linalg.norm(model.coords - p, axis=1)
+        raise InputError("must be three finite numbers [m]", where=where, field="at", value=point)
+    dist = np.linalg.norm(coords - p, axis=1)
     i = int(np.argmin(dist))
-    if dist[i] > _tolerance(model, tol):
-        raise InputError(f"no node there; nearest is node {model.node_ids[i]} at "
-                         f"{model.coords[i].tolist()} ({dist[i]:.3g} m away)",
-                         where=model.source, field="at", value=p.tolist())
+    if dist[i] > _tolerance(coords, tol):
+        raise InputError(f"no node there; nearest is node {node_ids[i]} at "
+                         f"{coords[i].tolist()} ({dist[i]:.3g} m away)",
+                         where=where, field="at", value=p.tolist())
     return i
+
+
+def node_at(model: FEModel, point, *, tol: float | None = None) -> int:
+    """Index of the model's node at ``point`` [m] (see :func:`nearest_node`)."""
+    return nearest_node(model.coords, model.node_ids, point, tol=tol, where=model.source)
 
 
 def nodes_in_box(model: FEModel, lower, upper, *, tol: float | None = None) -> np.ndarray:
     """Indices of nodes inside the axis-aligned box [lower, upper] [m], at least one."""
     lo, hi = np.asarray(lower, float), np.asarray(upper, float)
-    t = _tolerance(model, tol)
+    t = _tolerance(model.coords, tol)
     inside = np.all((model.coords >= lo - t) & (model.coords <= hi + t), axis=1)
     if not inside.any():
         raise InputError("no node inside the box", where=model.source, field="box",

@@ -21,7 +21,7 @@ from .craig_bampton import craig_bampton
 from .damping import Damping
 from .invariants import Invariants, inertia_invariants
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 
 
 @dataclass(frozen=True)
@@ -60,6 +60,7 @@ class ReducedBody:
     damping : (m, m) modal damping matrix [1/s]
     modes_t, modes_r : (N, 3, m) translation [m] and rotation [rad] of each node per unit q
     has_rotation : (N,) whether a node carries rotational DOFs
+    supported : the FE model had supports (a structure fixed to ground)
     invariants : Invariants
     stress : dict name -> array, modal stress shapes per element group (see the groups)
     """
@@ -75,6 +76,7 @@ class ReducedBody:
     modes_t: np.ndarray
     modes_r: np.ndarray
     has_rotation: np.ndarray
+    supported: bool
     invariants: Invariants
     stress: dict
 
@@ -91,7 +93,8 @@ class ReducedBody:
             "coords": self.coords, "interface_nodes": self.interface_nodes,
             "frequencies_hz": self.frequencies_hz, "stiffness": self.stiffness,
             "damping": self.damping, "modes_t": self.modes_t, "modes_r": self.modes_r,
-            "has_rotation": self.has_rotation, **self.invariants.as_arrays("inv_"),
+            "has_rotation": self.has_rotation, "supported": np.array(self.supported),
+            **self.invariants.as_arrays("inv_"),
             **{"stress_" + k: v for k, v in self.stress.items()},
         }
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -120,7 +123,8 @@ class ReducedBody:
                 coords=d["coords"], interface_nodes=d["interface_nodes"],
                 frequencies_hz=d["frequencies_hz"], stiffness=d["stiffness"],
                 damping=d["damping"], modes_t=d["modes_t"], modes_r=d["modes_r"],
-                has_rotation=d["has_rotation"], invariants=Invariants.from_arrays(d, "inv_"),
+                has_rotation=d["has_rotation"], supported=bool(d["supported"]),
+                invariants=Invariants.from_arrays(d, "inv_"),
                 stress={k[7:]: v for k, v in d.items() if k.startswith("stress_")})
         except KeyError as exc:
             raise InputError("reduced body file lacks a field", where=str(path),
@@ -183,5 +187,5 @@ def reduce(model: FEModel, reduction: Reduction = Reduction()) -> ReducedBody:
         damping=reduction.damping.matrix(modes.omega2),
         modes_t=_node_vectors(model, shapes, slice(0, 3)),
         modes_r=_node_vectors(model, shapes, slice(3, 6)),
-        has_rotation=(model.dof_table[:, 3:] >= 0).any(axis=1),
+        has_rotation=(model.dof_table[:, 3:] >= 0).any(axis=1), supported=bool(model.fixed.any()),
         invariants=inertia_invariants(model, shapes), stress=stress_shapes(model, shapes))

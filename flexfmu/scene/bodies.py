@@ -36,9 +36,12 @@ def located(table: Table, key: str = ""):
 
 @dataclass(frozen=True)
 class FlexibleBody:
+    """A flexible body: its FE model with the body's own supports applied, and how to
+    reduce it; both None when the scene was read for a precomputed reduced body."""
+
     name: str
-    model: FEModel          # with the body's own supports applied
-    reduction: Reduction
+    model: FEModel | None
+    reduction: Reduction | None
 
 
 @dataclass(frozen=True)
@@ -188,7 +191,7 @@ def read_reduction(t: Table | None, model: FEModel) -> Reduction:
     return reduction
 
 
-def read_body(t: Table, name: str, materials: dict, base: Path):
+def read_body(t: Table, name: str, materials: dict, base: Path, *, with_fe: bool = True):
     kind = t.string("type", choices=("flexible", "rigid"))
     if kind == "rigid":
         inertia = np.asarray(t.numbers("inertia", length=3))
@@ -196,6 +199,10 @@ def read_body(t: Table, name: str, materials: dict, base: Path):
                          np.asarray(t.numbers("position", length=3)))
         if np.any(inertia < 0):
             raise t.error("inertia", "principal inertias must be >= 0", inertia.tolist())
+    elif not with_fe:                       # validated when the reduced body was made
+        for key in ("fe", "supports", "modes"):
+            t.raw(key, None)
+        body = FlexibleBody(name, None, None)
     else:
         model = build_fe(t.table("fe"), name, materials, base)
         model = apply_supports(t.tables("supports"), model)

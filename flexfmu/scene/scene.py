@@ -36,8 +36,11 @@ class Scene:
         return [b for b in self.bodies.values() if isinstance(b, RigidBody)]
 
 
-def load_scene(path) -> Scene:
-    """Read and validate a scenario file; errors name the file, key and value."""
+def load_scene(path, *, with_fe: bool = True) -> Scene:
+    """Read and validate a scenario file; errors name the file, key and value.
+
+    With ``with_fe=False`` flexible bodies are not meshed or reduced (their reduced
+    bodies are given to the plant instead, as in an FMU)."""
     path = Path(path)
     root = read_toml(path)
     head = root.table("scene")
@@ -47,7 +50,8 @@ def load_scene(path) -> Scene:
     head.done()
     materials = {k: read_material(t) for k, t in root.table("materials", {}).items()}
     bodies_table = root.table("bodies")
-    bodies = {k: read_body(t, k, materials, path.parent) for k, t in bodies_table.items()}
+    bodies = {k: read_body(t, k, materials, path.parent, with_fe=with_fe)
+              for k, t in bodies_table.items()}
     if not bodies:
         raise bodies_table.error("", "a scene needs at least one body")
     inputs_table = root.table("inputs", {})

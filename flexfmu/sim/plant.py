@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
-from ..fe import node_at
+from ..fe.selection import nearest_node
 from ..fe.shell import von_mises
 from ..integrate.static import static_equilibrium
 from ..mbs import loads as L
@@ -60,22 +60,20 @@ class Plant:
 
 
 class _Builder:
-    def __init__(self, scene: Scene, cache_dir):
+    def __init__(self, scene: Scene, cache_dir, reduced: dict):
         self.scene = scene
         self.names = list(scene.bodies)
-        self.bodies, self.positions, self.models = [], [], {}
+        self.bodies, self.positions, self.reduced = [], [], {}
         for name, spec in scene.bodies.items():
             if isinstance(spec, FlexibleBody):
-                model = spec.model
-                grounded = bool(model.fixed.any())
-                if grounded and rigid_body_modes(model).shape[1]:
-                    raise InputError("the supports leave rigid-body motions free: support the "
-                                     "body fully, or connect it with joints",
-                                     where=scene.file, field=f"bodies.{name}.supports", value=None)
-                reduced = reduce_cached(model, spec.reduction, cache_dir=cache_dir)
-                self.bodies.append(BodyModel.flexible(reduced, grounded=grounded))
+                body = reduced.get(name) if spec.model is None else \
+                    reduce_cached(_check_supports(scene, spec), spec.reduction, cache_dir=cache_dir)
+                if body is None:
+                    raise InputError("no reduced body given for this flexible body",
+                                     where=scene.file, field=f"bodies.{name}", value=None)
+                self.bodies.append(BodyModel.flexible(body, grounded=body.supported))
                 self.positions.append(np.zeros(3))
-                self.models[name] = model
+                self.reduced[name] = body
             else:
                 self.bodies.append(BodyModel.rigid(name, spec.mass, spec.inertia))
                 self.positions.append(np.asarray(spec.position, float))
@@ -88,23 +86,34 @@ class _Builder:
             self.markers.append(Marker(-1, at, frame))
         else:
             b = self.names.index(att.body)
-            if att.body in self.models:
-                model = self.models[att.body]
+            if att.body in self.reduced:
+                body = self.reduced[att.body]
                 try:
-                    k = node_at(model, at)
+                    k = nearest_node(body.coords, body.node_ids, at)
                 except InputError as exc:
                     raise InputError(exc.reason, where=self.scene.file, field=field_name,
                                      value=list(att.at)) from None
-                self.markers.append(Marker(b, model.coords[k], frame, node=k))
+                self.markers.append(Marker(b, body.coords[k], frame, node=k))
             else:
                 self.markers.append(Marker(b, at - self.positions[b], frame))
         return len(self.markers) - 1
 
 
-def build_plant(scene: Scene, *, cache_dir=None) -> Plant:
+def _check_supports(scene: Scene, spec: FlexibleBody):
+    model = spec.model
+    if model.fixed.any() and rigid_body_modes(model).shape[1]:
+        raise InputError("the supports leave rigid-body motions free: support the body fully, "
+                         "or connect it with joints", where=scene.file,
+                         field=f"bodies.{spec.name}.supports", value=None)
+    return model
+
+
+def build_plant(scene: Scene, *, cache_dir=None, reduced: dict | None = None) -> Plant:
     """Reduce the flexible bodies (cached), place markers, joints, loads and sensors, and
-    assemble the initial state (redundant constraints removed and reported)."""
-    bld = _Builder(scene, cache_dir)
+    assemble the initial state (redundant constraints removed and reported).
+
+    ``reduced``: name -> ReducedBody for a scene read with ``with_fe=False``."""
+    bld = _Builder(scene, cache_dir, reduced or {})
     joints, joint_markers = [], {}
     for spec in scene.joints:
         frame = frame_from_axis(spec.axis)
