@@ -1,0 +1,74 @@
+"""documentation/index.html of an FMU: what the plant is and how to run it, for a team that
+has no FE data and no flexfmu."""
+
+from __future__ import annotations
+
+import html
+import platform
+from importlib.metadata import version
+from pathlib import Path
+
+import numpy as np
+
+REQUIRED = ("numpy", "scipy", "pythonfmu")
+
+
+def versions() -> dict:
+    out = {"Python": platform.python_version(), "flexfmu": version("flexfmu")}
+    out.update({name: version(name) for name in REQUIRED})
+    return out
+
+
+def write_documentation(folder: Path, scene, plant, spec: dict, ident: str) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    e = html.escape
+    rows = lambda cells: "".join(f"<tr>{''.join(f'<td>{e(str(c))}</td>' for c in r)}</tr>" for r in cells)
+    bodies = []
+    for body in plant.system.bodies:
+        if body.reduced is not None:
+            f = body.reduced.frequencies_hz
+            zeta = np.diag(body.damping) / (2 * np.sqrt(np.maximum(body.stiffness, 1e-300)))
+            bodies.append((body.name, f"flexible, {body.n_modes} modes"
+                           + (", fixed to ground" if body.grounded else ", floating frame"),
+                           ", ".join(f"{x:.2f}" for x in f),
+                           ", ".join(f"{z:.2e}" for z in zeta), f"{body.inv.mass:.4g}"))
+        else:
+            bodies.append((body.name, "rigid", "-", "-", f"{body.inv.mass:.4g}"))
+    variables = [(v["name"], group, v.get("unit") or "-", v.get("start", ""), v["description"])
+                 for group in ("inputs", "outputs", "parameters") for v in spec[group]]
+    v = versions()
+    page = f"""<!DOCTYPE html>
+<html><head><meta charset="utf-8"><title>{e(ident)}: flexfmu plant</title></head><body>
+<h1>{e(ident)}</h1>
+<p>{e(scene.description or scene.name)}</p>
+<p>A flexible multibody plant made by flexfmu {e(v['flexfmu'])}: flexible bodies reduced to
+orthonormalised Craig-Bampton modes in the floating frame of reference, joints as
+constraints with Lagrange multipliers, integrated by generalized-alpha (index 3) inside each
+communication step. Gravity {e(str(list(scene.gravity)))} m/s<sup>2</sup>.</p>
+<h2>Bodies</h2>
+<table border="1"><tr><th>body</th><th>kind</th><th>natural frequencies of the retained modes [Hz]</th>
+<th>modal damping ratios</th><th>mass [kg]</th></tr>{rows(bodies)}</table>
+<h2>Variables</h2>
+<table border="1"><tr><th>name</th><th>kind</th><th>unit</th><th>start</th><th>description</th></tr>
+{rows(variables)}</table>
+<p>Outputs depend on the state only (no direct feedthrough). Inputs are held constant over
+each communication step (zero-order hold).</p>
+<h2>Validity</h2>
+<p>Linear floating-frame theory: deformations small against the body size (the FMU logs a
+warning past 10&nbsp;%); frequencies above the highest retained mode are not represented.
+A step that cannot be solved (an extreme input) returns fmi2Discard with the reason in the
+log; NaN or infinite inputs return fmi2Error.</p>
+<h2>Running it</h2>
+<p>The FMU needs a Python {e(v['Python'].rsplit('.', 1)[0])} interpreter with these packages
+(built against): {e(', '.join(f'{k} {v[k]}' for k in REQUIRED))}. It carries its own copy of
+flexfmu and its reduced bodies; no FE data is needed.</p>
+<pre>
+from fmpy import simulate_fmu
+result = simulate_fmu("{e(ident)}.fmu", stop_time=10.0, output_interval=1e-3)
+</pre>
+<h2>Built with</h2><p>{e(', '.join(f'{k} {x}' for k, x in v.items()))}</p>
+</body></html>
+"""
+    path = folder / "index.html"
+    path.write_text(page)
+    return path

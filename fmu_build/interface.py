@@ -1,0 +1,51 @@
+"""The FMU's variables from a scene: its inputs, its sensors as outputs, solver parameters."""
+
+from __future__ import annotations
+
+from flexfmu.scene import Scene
+
+SENSOR_UNITS = {"position": "m", "displacement": "m", "velocity": "m/s",
+                "acceleration": "m/s2", "joint_angle": "rad", "joint_rate": "rad/s",
+                "reaction": "N", "stress": "Pa", "energy": "J", "modal": ""}
+LOAD_UNITS = {"force": "N", "torque": "N.m", "joint_motor": "N.m"}
+
+
+def input_units(scene: Scene) -> dict:
+    """Unit of each input, from the load (or joint motion) its signal drives."""
+    units = {}
+    for load in scene.loads:
+        name = getattr(load.signal, "name", None)
+        if isinstance(name, str):
+            units[name] = LOAD_UNITS.get(load.kind, "")
+    for joint in scene.joints:
+        name = getattr(joint.motion, "name", None)
+        if isinstance(name, str):
+            units[name] = "rad" if joint.kind.value == "revolute" else "m"
+    return units
+
+
+def interface(scene: Scene, bodies: dict) -> dict:
+    """Plain-data description of the FMU's variables (written as interface.json)."""
+    units = input_units(scene)
+    inputs = [{"name": k, "start": v, "unit": units.get(k, ""),
+               "description": f"input {k} [{units.get(k, '-')}], held over each communication step"}
+              for k, v in scene.inputs.items()]
+    outputs = []
+    for s in scene.sensors:
+        if s.kind == "input" and s.signal in scene.inputs:
+            continue                      # the input variable itself shows that value
+        unit = units.get(s.signal, "") if s.kind == "input" else SENSOR_UNITS[s.kind]
+        where = f" of {s.where.body} at {list(s.where.at)}" if s.where is not None else ""
+        detail = f" {s.component}" if s.component else ""
+        outputs.append({"name": s.name, "unit": unit,
+                        "description": f"{s.kind}{detail}{where} [{unit or '-'}]"})
+    solver = scene.solver
+    parameters = [
+        {"name": "solver_step", "start": solver.step, "unit": "s",
+         "description": "generalized-alpha time step [s] (communication steps are split into it)"},
+        {"name": "solver_rho_inf", "start": solver.rho_inf, "unit": "",
+         "description": "generalized-alpha spectral radius at infinity, 0..1"},
+        {"name": "solver_newton_tol", "start": solver.newton_tol, "unit": "",
+         "description": "Newton increment tolerance"}]
+    return {"description": scene.description or scene.name, "scene": "scene.toml",
+            "bodies": bodies, "inputs": inputs, "outputs": outputs, "parameters": parameters}
