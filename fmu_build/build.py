@@ -9,7 +9,10 @@ from __future__ import annotations
 import json
 import re
 import shutil
+import site
+import sys
 import tempfile
+import zipfile
 from pathlib import Path
 
 from pythonfmu import FmuBuilder
@@ -21,6 +24,7 @@ from flexfmu.sim.plant import build_plant
 
 from .documentation import write_documentation
 from .interface import interface
+from .native import compile_binary
 
 HERE = Path(__file__).resolve().parent
 
@@ -67,9 +71,30 @@ def build_fmu(scenario, output, *, cache_dir=None) -> Path:
         fmu_pkg.mkdir()
         for f in ("__init__.py", "slave.py"):
             shutil.copy2(HERE / f, fmu_pkg / f)
+        # where a host that starts its own interpreter finds numpy, scipy, pythonfmu
+        paths = tmp / "python_paths.txt"
+        paths.write_text("\n".join(dict.fromkeys(site.getsitepackages())) + "\n")
+        home = tmp / "python_home.txt"
+        home.write_text(sys.base_prefix + "\n")
         FmuBuilder.build_FMU(
-            script, dest=output, project_files=[Path(flexfmu.__file__).parent, fmu_pkg, plant_dir],
+            script, dest=output,
+            project_files=[Path(flexfmu.__file__).parent, fmu_pkg, plant_dir, paths, home],
             documentation_folder=doc, needsExecutionTool=False,
             canHandleVariableCommunicationStepSize=True, canGetAndSetFMUstate=True,
             canSerializeFMUstate=True)
+        replace_binary(output, compile_binary(ident, tmp), ident)
     return output
+
+
+def replace_binary(fmu: Path, binary: Path, ident: str) -> None:
+    """Put our binary in place of pythonfmu's: pythonfmu 0.7's crashes on a second
+    instance in one process and does not load in hosts that are not Python."""
+    target = f"binaries/linux64/{ident}.so"
+    rebuilt = fmu.with_suffix(".tmp")
+    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(rebuilt, "w", zipfile.ZIP_DEFLATED) as dst:
+        for item in src.infolist():
+            if item.filename.startswith("binaries/"):
+                continue                    # pythonfmu's binaries (other platforms too)
+            dst.writestr(item, src.read(item.filename))
+        dst.write(binary, target)
+    rebuilt.replace(fmu)

@@ -59,9 +59,14 @@ warning past 10&nbsp;%); frequencies above the highest retained mode are not rep
 A step that cannot be solved (an extreme input) returns fmi2Discard with the reason in the
 log; NaN or infinite inputs return fmi2Error.</p>
 <h2>Running it</h2>
-<p>The FMU needs a Python {e(v['Python'].rsplit('.', 1)[0])} interpreter with these packages
-(built against): {e(', '.join(f'{k} {v[k]}' for k in REQUIRED))}. It carries its own copy of
-flexfmu and its reduced bodies; no FE data is needed.</p>
+<p>Platform: linux64. The FMU needs Python {e(v['Python'].rsplit('.', 1)[0])} as a shared
+library (libpython{e(v['Python'].rsplit('.', 1)[0])}.so.1.0, found at the build's path or on
+the library path) with these packages importable (built against):
+{e(', '.join(f'{k} {v[k]}' for k in REQUIRED))}. It carries its own copy of flexfmu,
+pythonfmu's slave classes and its reduced bodies; no FE data is needed. Its binary loads in
+Python hosts (fmpy) and in hosts that are not Python (OpenModelica, Simulink, Dymola, C)
+without further set-up; there it starts the interpreter itself (set PYTHONHOME to point it at
+another Python installation) and adds the build's site-packages to sys.path.</p>
 <pre>
 from fmpy import simulate_fmu
 result = simulate_fmu("{e(ident)}.fmu", stop_time=10.0, output_interval=1e-3)

@@ -1,6 +1,7 @@
-"""The pendulum plant as an FMU, driven by fmpy, against the in-process solver."""
+"""The pendulum plant as an FMU, driven by fmpy and by a C host, against the in-process
+solver."""
 
-import multiprocessing
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -8,11 +9,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
-import fmu_cases
-
+import fmpy
 from conftest import SCENARIOS, scenario_variant
 from flexfmu.scene import load_scene
 from flexfmu.sim.plant import build_plant
@@ -20,6 +22,8 @@ from flexfmu.sim.run import make_integrator, simulate
 from fmu_build.build import build_fmu
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "examples"))
+from pid_with_fmpy import closed_loop  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -31,6 +35,36 @@ def fmu(tmp_path_factory):
 @pytest.fixture(scope="module")
 def unzipped(fmu, tmp_path_factory):
     return extract(fmu, unzipdir=str(tmp_path_factory.mktemp("unzipped")))
+
+
+@pytest.fixture(scope="module")
+def pid_reference():
+    return simulate(load_scene(SCENARIOS / "pendulum_pid.toml"))
+
+
+def instance(unzipped, name="p"):
+    md = read_model_description(unzipped)
+    s = FMU2Slave(guid=md.guid, unzipDirectory=unzipped,
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    s.instantiate()
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    return s, {v.name: v.valueReference for v in md.modelVariables}
+
+
+def steps(s, vr, torque, n, h=1e-3, t0=0.0):
+    out = []
+    for k in range(n):
+        s.setReal([vr["motor_torque"]], [torque])
+        s.doStep(t0 + k * h, h)
+        out.append(s.getReal([vr["tip_x"], vr["tip_y"]]))
+    return out
+
+
+def close(s):
+    s.terminate()
+    s.freeInstance()
 
 
 def test_model_description(fmu):
@@ -50,19 +84,13 @@ def test_model_description(fmu):
         names = z.namelist()
     assert "13.3" in page and "numpy" in page and "motor_torque" in page and "fmi2Discard" in page
     assert "resources/plant/pendulum.npz" in names and "resources/flexfmu/fe/beam.py" in names
+    assert [n for n in names if n.startswith("binaries/")] == ["binaries/linux64/pendulum_free.so"]
 
 
-def fresh(case, *args):
-    """Run fmu_cases.<case>(*args) in a new process: one pythonfmu instance per process."""
-    with multiprocessing.get_context("spawn").Pool(1) as pool:
-        return pool.apply(getattr(fmu_cases, case), args)
-
-
-def test_closed_pid_loop_matches_the_in_process_solver(unzipped):
-    t, y = map(np.array, fresh("closed_loop", unzipped, 10.0))
-    ref = simulate(load_scene(SCENARIOS / "pendulum_pid.toml"))
-    assert np.array_equal(ref.t, t)
-    assert np.abs(y - ref.values["tip_y"]).max() < 1e-9
+def test_closed_pid_loop_matches_the_in_process_solver(fmu, pid_reference):
+    t, y, tau = closed_loop(fmu, 10.0)                   # extracts a copy of its own
+    assert np.array_equal(pid_reference.t, t)
+    assert np.abs(y - pid_reference.values["tip_y"]).max() < 1e-9
     assert abs(y[-1] - 0.05) < 1e-6
 
 
@@ -71,42 +99,107 @@ def test_open_loop_through_simulate_fmu(unzipped):
     zero-order hold (the value at the start of each communication step; fmpy also sets
     it during initialization, so the initial accelerations include it)."""
     h, end = 1e-3, 1.0
-    t, y = map(np.array, fresh("open_loop_table", unzipped, end, h))
+    times = np.arange(int(round(end / h)) + 1) * h
+    signal = np.array(list(zip(times, 1000 + 300 * np.sin(3 * times))),
+                      dtype=[("time", float), ("motor_torque", float)])
+    res = simulate_fmu(unzipped, stop_time=end, step_size=h, output_interval=h, input=signal,
+                       output=["tip_x", "tip_y"])
     plant = build_plant(load_scene(SCENARIOS / "pendulum_free.toml"))
     plant.inputs["motor_torque"] = 1000.0
     integ = make_integrator(plant)
     ref = []
-    for tk in t:
+    for t in times:
         s = integ.state
-        ref.append(plant.measure(s.q, s.w, integ.inputs, tk)["tip_y"])
-        integ.inputs["motor_torque"] = 1000 + 300 * np.sin(3 * tk)
-        integ.advance_to(tk + h)
-    assert np.allclose(t, np.arange(1001) * h)
-    assert np.abs(y - np.array(ref)).max() < 1e-9
-    assert y.max() > 0.1                                  # the torque does lift it
+        ref.append(plant.measure(s.q, s.w, integ.inputs, t)["tip_y"])
+        integ.inputs["motor_torque"] = 1000 + 300 * np.sin(3 * t)
+        integ.advance_to(t + h)
+    assert np.allclose(res["time"], times)
+    assert np.abs(res["tip_y"] - np.array(ref)).max() < 1e-9
+    assert res["tip_y"].max() > 0.1                      # the torque does lift it
 
 
 def test_state_get_set_and_serialize_are_bit_identical(unzipped):
-    first, again, restored = fresh("state_round_trip", unzipped)
-    assert first == again == restored and len(first) == 50
+    s, vr = instance(unzipped)
+    steps(s, vr, 800.0, 50)
+    state = s.getFMUstate()
+    first = steps(s, vr, 800.0, 50, t0=0.05)
+    s.setFMUstate(state)
+    again = steps(s, vr, 800.0, 50, t0=0.05)
+    s.setFMUstate(s.deSerializeFMUstate(s.serializeFMUstate(state)))
+    restored = steps(s, vr, 800.0, 50, t0=0.05)
+    assert first == again == restored
+    s.freeFMUstate(state)
+    close(s)
+
+
+def test_two_instances_are_independent(unzipped):
+    a, vr = instance(unzipped, "a")
+    b, _ = instance(unzipped, "b")
+    ya, yb = [], []
+    for k in range(100):
+        ya += steps(a, vr, 1200.0, 1, t0=k * 1e-3)
+        yb += steps(b, vr, -300.0, 1, t0=k * 1e-3)
+    close(a)
+    c, _ = instance(unzipped, "c")
+    assert ya == steps(c, vr, 1200.0, 100) and ya != yb
+    close(b)
+    close(c)
 
 
 def test_bad_inputs_are_discarded_with_a_reason(unzipped):
-    good, statuses, after, recovered, extreme, final = fresh("bad_inputs", unzipped)
-    assert statuses == [2, 2, 2]                           # fmi2Discard: NaN input, h = 0, h < 0
-    assert after == good and recovered != good             # outputs kept, then it goes on
-    assert extreme == 2 and all(np.isfinite(final))        # 1e6 N m: discard, never NaN
+    s, vr = instance(unzipped)
+    good = steps(s, vr, 0.0, 5)[-1]
+    for torque, h in ((float("nan"), 1e-3), (0.0, 0.0), (0.0, -1e-3)):
+        s.setReal([vr["motor_torque"]], [torque])
+        with pytest.raises(FMICallException) as info:
+            s.doStep(0.005, h)
+        assert info.value.status == 2                    # fmi2Discard
+    assert s.getReal([vr["tip_x"], vr["tip_y"]]) == good  # outputs kept ...
+    assert steps(s, vr, 0.0, 1, t0=0.005)[-1] != good     # ... and it goes on
+    with pytest.raises(FMICallException) as info:
+        steps(s, vr, 1e6, 50, t0=0.006)                  # beyond what the solver can follow
+    assert info.value.status == 2
+    assert np.all(np.isfinite(s.getReal([vr["tip_x"], vr["tip_y"], vr["tip_z"]])))
+    close(s)
 
 
 def test_communication_step_sizes_converge(unzipped):
-    tips = np.array([fresh("communication_step", unzipped, h, 0.5) for h in (5e-4, 1e-3, 1e-2)])
+    tips = []
+    for h in (5e-4, 1e-3, 1e-2):
+        s, vr = instance(unzipped, f"h{h}")
+        tips.append(steps(s, vr, 0.0, int(round(0.5 / h)), h=h)[-1])
+        close(s)
+    tips = np.array(tips)
     assert np.abs(tips - tips[1]).max() < 1e-5
-    assert abs(tips[1][1]) > 0.1                           # it has swung
+    assert abs(tips[1][1]) > 0.1                          # it has swung
 
 
 def test_reset_starts_over(unzipped):
-    first, second = fresh("reset", unzipped)
-    assert first == second
+    s, vr = instance(unzipped)
+    first = steps(s, vr, 500.0, 30)
+    s.reset()
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    assert steps(s, vr, 500.0, 30) == first
+    close(s)
+
+
+def test_a_host_that_is_not_python(unzipped, pid_reference, tmp_path):
+    """A C program (compiled here against fmpy's FMI 2.0 headers) dlopens the FMU binary
+    and closes the P3 loop, with no LD_PRELOAD and an empty environment."""
+    compiler = shutil.which("cc") or shutil.which("gcc")
+    host = tmp_path / "pid_host"
+    subprocess.run([compiler, "-O2", f"-I{Path(fmpy.__file__).parent / 'c-code'}",
+                    str(ROOT / "tests" / "c_host" / "pid_host.c"), "-o", str(host), "-ldl"],
+                   check=True)
+    model = read_model_description(unzipped).coSimulation.modelIdentifier
+    proc = subprocess.run([str(host), unzipped, model, "10.0"], capture_output=True, text=True,
+                          env={"PATH": "/usr/bin:/bin"}, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    t, y = np.loadtxt(proc.stdout.splitlines()).T
+    assert np.array_equal(t, pid_reference.t)
+    assert np.abs(y - pid_reference.values["tip_y"]).max() < 1e-9
 
 
 def test_example_script(fmu, tmp_path):
