@@ -98,11 +98,17 @@ class FlexfmuSlave(Fmi2Slave):
             self.log(f"step at t = {current_time:.9g} s discarded: non-finite inputs "
                      f"{self.rejected}", Fmi2Status.error)
             return False
+        if abs(current_time - self.integrator.t) > 1e-9 * max(1.0, abs(current_time)):
+            self.log(f"step discarded: it starts at t = {current_time:.12g} s but the FMU is at "
+                     f"t = {self.integrator.t:.12g} s", Fmi2Status.error)
+            return False
+        start = self.integrator.get_state()
         self.integrator.inputs.update(self._inputs())
         t_end = current_time + step_size
         try:
             self.integrator.advance_to(t_end)
         except FlexfmuError as exc:
+            self.integrator.set_state(start)           # back to the last communication point
             self.log(f"t = {current_time:.9g} s: step of {step_size:g} s failed: {exc}",
                      Fmi2Status.discard)
             return False

@@ -156,10 +156,17 @@ def test_bad_inputs_are_discarded_with_a_reason(unzipped):
         assert info.value.status == 2                    # fmi2Discard
     assert s.getReal([vr["tip_x"], vr["tip_y"]]) == good  # outputs kept ...
     assert steps(s, vr, 0.0, 1, t0=0.005)[-1] != good     # ... and it goes on
+    state = s.getFMUstate()
     with pytest.raises(FMICallException) as info:
         steps(s, vr, 1e6, 50, t0=0.006)                  # beyond what the solver can follow
     assert info.value.status == 2
     assert np.all(np.isfinite(s.getReal([vr["tip_x"], vr["tip_y"], vr["tip_z"]])))
+    with pytest.raises(FMICallException):                # not where the FMU is
+        s.setReal([vr["motor_torque"]], [0.0])
+        s.doStep(0.5, 1e-3)
+    s.setFMUstate(state)                                 # a host retries from a saved state
+    assert np.all(np.isfinite(steps(s, vr, 0.0, 3, t0=0.006)))
+    s.freeFMUstate(state)
     close(s)
 
 
