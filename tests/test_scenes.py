@@ -9,6 +9,7 @@ import pytest
 from flexfmu.cli import main
 from flexfmu.fe import node_at, solve_static
 from flexfmu.scene import load_scene
+from flexfmu.sim.plant import build_plant
 from flexfmu.sim.run import simulate
 from conftest import SCENARIOS, scenario_variant
 from reference import beam_centre_harmonic, beam_centre_step, plate_full_newmark
@@ -110,3 +111,14 @@ def test_run_command_writes_the_csv_contract(tmp_path):
     assert t[0] == 0.0 and np.allclose(np.diff(t), 1e-3) and len(t) == 51
     assert (tmp_path / "out" / "pendulum_torque_sensors.png").stat().st_size > 10_000
     assert (tmp_path / "out" / "pendulum_torque_tip_path.png").exists()
+
+
+def test_simulate_uses_the_solver_of_the_scene_it_is_given():
+    """A plant built once serves scenes that differ in solver settings only."""
+    from dataclasses import replace
+    scene = load_scene(SCENARIOS / "beam_static.toml")
+    scene = replace(scene, output=replace(scene.output, end_time=0.05))
+    plant = build_plant(scene)
+    fine = simulate(scene, plant=plant)
+    coarse = simulate(replace(scene, solver=replace(scene.solver, step=1e-3)), plant=plant)
+    assert np.abs(fine.values["uy_center"] - coarse.values["uy_center"]).max() > 1e-6

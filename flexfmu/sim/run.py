@@ -58,9 +58,10 @@ def grid(end_time: float, interval: float) -> np.ndarray:
     return np.arange(n + 1) * interval
 
 
-def make_integrator(plant: Plant):
-    """The scene's integrator: generalized-alpha, or a coordinate-partitioned ODE method."""
-    s = plant.scene.solver
+def make_integrator(plant: Plant, solver=None):
+    """The integrator ``solver`` (default: the plant scene's) describes: generalized-alpha,
+    or a coordinate-partitioned ODE method."""
+    s = plant.scene.solver if solver is None else solver
     if s.method == "generalized_alpha":
         return GeneralizedAlpha(plant.system, plant.q0, plant.w0, step=s.step,
                                 rho_inf=s.rho_inf, newton_tol=s.newton_tol,
@@ -76,7 +77,7 @@ def simulate(scene: Scene, *, plant: Plant | None = None, progress: bool = False
         raise InputError("the scene has no [output] table (end_time, interval)", where=scene.file,
                          field="output", value=None)
     plant = plant or build_plant(scene)
-    integ = make_integrator(plant)
+    integ = make_integrator(plant, scene.solver)
     out_t = grid(scene.output.end_time, scene.output.interval)
     ctrl = scene.controller
     pid = None

@@ -1,0 +1,1 @@
+"""Benchmarks: run time against error, written as CSV and plots (not timed assertions)."""
