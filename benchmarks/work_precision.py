@@ -27,6 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 from reference import beam_centre_harmonic, beam_centre_step  # noqa: E402
 
+from flexfmu.integrate.modal_exact import eligible  # noqa: E402
 from flexfmu.scene import load_scene  # noqa: E402
 from flexfmu.sim.plant import build_plant  # noqa: E402
 from flexfmu.sim.run import simulate  # noqa: E402
@@ -85,6 +86,12 @@ def run_case(name: str, out: Path) -> Path:
         rows.append(("generalized_alpha", h, wall,
                      max_error(result, reference, sensors, scene.output.interval)))
         print(f"{name}: h = {h:g} s  wall {wall:.3f} s  max error {rows[-1][3]:.3g}")
+    if not eligible(plant.system):                 # the exact shortcut, where it applies
+        wall, result = timed(replace(scene, solver=replace(scene.solver, method="modal_exact")),
+                             plant, scene.output.interval)
+        rows.append(("modal_exact", "", wall,
+                     max_error(result, reference, sensors, scene.output.interval)))
+        print(f"{name}: modal_exact  wall {wall:.3f} s  max error {rows[-1][3]:.3g}")
     out.mkdir(parents=True, exist_ok=True)
     path = out / f"work_precision_{name}.csv"
     with path.open("w", newline="") as fh:
@@ -92,9 +99,13 @@ def run_case(name: str, out: Path) -> Path:
         w.writerow(["method", "step_s", "wall_s", "max_error"])
         w.writerows(rows)
     fig, ax = plt.subplots(figsize=(5.5, 4))
-    ax.loglog([r[3] for r in rows], [r[2] for r in rows], "o-", label="generalized-alpha")
-    for r in rows:
+    ga = [r for r in rows if r[0] == "generalized_alpha"]
+    ax.loglog([r[3] for r in ga], [r[2] for r in ga], "o-", label="generalized-alpha")
+    for r in ga:
         ax.annotate(f"h={r[1]:g}", (r[3], r[2]), fontsize=7)
+    for r in rows:
+        if r[0] == "modal_exact":
+            ax.loglog([r[3]], [r[2]], "s", label="modal_exact (shortcut)")
     ax.set_xlabel(f"max error of {', '.join(sensors)}")
     ax.set_ylabel("wall time [s] (median of 3)")
     ax.set_title(f"{name}: {file}")

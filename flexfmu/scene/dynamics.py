@@ -60,8 +60,8 @@ ODE_METHODS = ("RK45", "DOP853", "Radau", "BDF", "LSODA")
 
 @dataclass(frozen=True)
 class SolverSpec:
-    """``generalized_alpha`` (step, rho_inf, newton_tol) or a coordinate-partitioned ODE
-    method of scipy (rtol, atol, max_step)."""
+    """``generalized_alpha`` (step, rho_inf, newton_tol), ``modal_exact`` (linear structures
+    fixed to ground), or a coordinate-partitioned ODE method of scipy (rtol, atol, max_step)."""
     method: str = "generalized_alpha"
     step: float = 1e-3
     rho_inf: float = 0.8
@@ -192,7 +192,8 @@ def read_sensor(t: Table) -> SensorSpec:
 def read_solver(t: Table | None) -> SolverSpec:
     if t is None:
         return SolverSpec()
-    spec = SolverSpec(t.string("method", "generalized_alpha", choices=("generalized_alpha",) + ODE_METHODS),
+    spec = SolverSpec(t.string("method", "generalized_alpha",
+                               choices=("generalized_alpha", "modal_exact") + ODE_METHODS),
                       t.number("step", 1e-3, positive=True), t.number("rho_inf", 0.8, minimum=0.0),
                       t.number("newton_tol", 1e-10, positive=True),
                       t.string("initial_state", "assembled", choices=("assembled", "static")),

@@ -11,6 +11,7 @@ from tqdm import tqdm
 
 from ..errors import InputError, SolverError
 from ..integrate.generalized_alpha import GeneralizedAlpha
+from ..integrate.modal_exact import ModalExact
 from ..integrate.partitioned import PartitionedODE
 from ..scene import Scene
 from .pid import DiscretePID
@@ -62,6 +63,8 @@ def make_integrator(plant: Plant, solver=None):
     """The integrator ``solver`` (default: the plant scene's) describes: generalized-alpha,
     or a coordinate-partitioned ODE method."""
     s = plant.scene.solver if solver is None else solver
+    if s.method == "modal_exact":
+        return ModalExact(plant.system, plant.q0, plant.w0, inputs=plant.inputs)
     if s.method == "generalized_alpha":
         return GeneralizedAlpha(plant.system, plant.q0, plant.w0, step=s.step,
                                 rho_inf=s.rho_inf, newton_tol=s.newton_tol,
