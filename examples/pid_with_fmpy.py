@@ -19,17 +19,18 @@ from fmpy.fmi2 import FMU2Slave  # noqa: E402
 
 
 def closed_loop(fmu: str, end_time: float, h: float = 1e-3, reference: float = 0.05,
-                kp: float = 5000.0, ki: float = 7000.0, kd: float = 1300.0):
+                kp: float = 5000.0, ki: float = 7000.0, kd: float = 1300.0, logging=False):
     """Discrete PID with zero-order hold at period h; returns t, tip_y, torque.
 
-    ``fmu`` is an .fmu file or a folder it was extracted to."""
+    ``fmu`` is an .fmu file or a folder it was extracted to; ``logging`` prints the FMU's
+    log messages (fmpy's logger)."""
     md = read_model_description(fmu)
     vr = {v.name: v.valueReference for v in md.modelVariables}
     unzipped = fmu if Path(fmu).is_dir() else extract(fmu)
     slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped,
                       modelIdentifier=md.coSimulation.modelIdentifier, instanceName="pendulum")
     try:
-        slave.instantiate()
+        slave.instantiate(loggingOn=logging)
         slave.setupExperiment(startTime=0.0)
         slave.enterInitializationMode()
         slave.exitInitializationMode()

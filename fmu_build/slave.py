@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import time
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement
 
@@ -51,6 +52,8 @@ class FlexfmuSlave(Fmi2Slave):
         self.integrator = None
         self.plant = None
         self.rejected: dict[str, float] = {}      # non-finite values set since the last step
+        self.solver_seconds = 0.0                 # wall time in the plant, for the host's log
+        self.steps_done = 0
 
     def _register(self, v, causality, variability, initial):
         name = v["name"]
@@ -102,6 +105,7 @@ class FlexfmuSlave(Fmi2Slave):
             self.log(f"step discarded: it starts at t = {current_time:.12g} s but the FMU is at "
                      f"t = {self.integrator.t:.12g} s", Fmi2Status.error)
             return False
+        clock = time.perf_counter()
         start = self.integrator.get_state()
         self.integrator.inputs.update(self._inputs())
         t_end = current_time + step_size
@@ -113,7 +117,12 @@ class FlexfmuSlave(Fmi2Slave):
                      Fmi2Status.discard)
             return False
         self._update_outputs(t_end)
+        self.solver_seconds += time.perf_counter() - clock
+        self.steps_done += 1
         return True
+
+    def terminate(self):
+        self.log(f"solver time {self.solver_seconds:.6f} s in {self.steps_done} steps")
 
     def _inputs(self) -> dict:
         return {v["name"]: self.values[v["name"]] for v in self.interface["inputs"]}
