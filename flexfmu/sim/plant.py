@@ -54,8 +54,11 @@ class Plant:
     inputs: dict
     removed_constraints: list = field(default_factory=list)
 
+    def sample(self, q, w, inputs, t: float = 0.0) -> Sample:
+        return Sample(self.system, q, w, t, inputs)
+
     def measure(self, q, w, inputs, t: float = 0.0) -> dict:
-        sample = Sample(self.system, q, w, t, inputs)
+        sample = self.sample(q, w, inputs, t)
         return {name: fn(sample) for name, fn in self.sensors.items()}
 
 

@@ -96,6 +96,7 @@ def simulate(scene: Scene, *, plant: Plant | None = None, progress: bool = False
     # disable=None: tqdm shows the bar on a terminal only
     bar = tqdm(total=float(out_t[-1]), disable=None if progress else True, delay=1.0, unit="s",
                bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s [{elapsed}<{remaining}]")
+
     def result():
         return Result(scene.name, np.array(recorded_t), {k: np.array(v) for k, v in record.items()},
                       tuple(plant.removed_constraints), max(drift))
@@ -107,16 +108,18 @@ def simulate(scene: Scene, *, plant: Plant | None = None, progress: bool = False
             bar.close()
             raise SimulationFailed(f"{scene.file}: {exc}", result()) from None
         s = integ.state
+        # one sample per instant: the controller's sensor, the outputs and the constraint
+        # check share its marker states; input sensors see the controller's new value,
+        # since the sample holds the live input dictionary
+        sample = plant.sample(s.q, s.w, integ.inputs, t)
         if pid is not None and _on_grid(t, sample_every):
-            y = plant.measure(s.q, s.w, integ.inputs, t)[ctrl.sensor]
-            integ.inputs[ctrl.output] = pid.update(y)
+            integ.inputs[ctrl.output] = pid.update(plant.sensors[ctrl.sensor](sample))
         if _on_grid(t, scene.output.interval):
             watch.check(t, s.q)
-            phi, _ = plant.system.constraints(s.q, t=t, inputs=integ.inputs)
+            phi, _ = plant.system.constraints(s.q, sample.states, t, integ.inputs)
             drift.append(float(np.abs(phi).max()) if phi.size else 0.0)
-            values = plant.measure(s.q, s.w, integ.inputs, t)
-            for name in record:
-                record[name].append(values[name])
+            for name, fn in plant.sensors.items():
+                record[name].append(fn(sample))
             recorded_t.append(t)
             bar.update(float(t) - bar.n)
     bar.close()
