@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from flexfmu.mbs.signals import Input
 from flexfmu.scene import Scene
 
 SENSOR_UNITS = {"position": "m", "displacement": "m", "velocity": "m/s",
@@ -14,13 +15,11 @@ def input_units(scene: Scene) -> dict:
     """Unit of each input, from the load (or joint motion) its signal drives."""
     units = {}
     for load in scene.loads:
-        name = getattr(load.signal, "name", None)
-        if isinstance(name, str):
-            units[name] = LOAD_UNITS.get(load.kind, "")
+        if isinstance(load.signal, Input):
+            units[load.signal.name] = LOAD_UNITS.get(load.kind, "")
     for joint in scene.joints:
-        name = getattr(joint.motion, "name", None)
-        if isinstance(name, str):
-            units[name] = "rad" if joint.kind.value == "revolute" else "m"
+        if isinstance(joint.motion, Input):
+            units[joint.motion.name] = "rad" if joint.kind.value == "revolute" else "m"
     return units
 
 

@@ -1,7 +1,9 @@
 """Applied loads: forces and torques at markers, joint motor torques, spring-dampers.
 
 Each adds its generalized force to Q through the marker Jacobians (virtual power):
-a force F at p contributes Jp^T F, a torque tau contributes Jr^T tau.
+a force F at p contributes Jp^T F, a torque tau contributes Jr^T tau. All share
+``apply(states, velocities, t, inputs, add)``: marker states, the velocity coordinates of
+each marker's body, time, inputs, and ``add(marker, generalized force)``.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ class MarkerLoad:
     signal: object
     torque: bool = False
 
-    def apply(self, states, t, inputs, add):
+    def apply(self, states, velocities, t, inputs, add):
         st = states[self.marker]
         jacobian = st.Jr if self.torque else st.Jp
         add(self.marker, jacobian.T @ (self.signal(t, inputs) * self.direction))
@@ -36,7 +38,7 @@ class JointMotor:
     marker_j: int
     signal: object
 
-    def apply(self, states, t, inputs, add):
+    def apply(self, states, velocities, t, inputs, add):
         si, sj = states[self.marker_i], states[self.marker_j]
         tau = self.signal(t, inputs) * si.C[:, 2]
         add(self.marker_j, sj.Jr.T @ tau)
@@ -61,7 +63,7 @@ class SpringDamper:
         rate = float(e @ (sj.Jp @ vj - si.Jp @ vi))
         return (self.stiffness * (L - self.length) + self.damping * rate) * e, L
 
-    def apply_with_velocity(self, states, velocities, add):
+    def apply(self, states, velocities, t, inputs, add):
         si, sj = states[self.marker_i], states[self.marker_j]
         f, _ = self.force(si, sj, velocities[self.marker_i], velocities[self.marker_j])
         add(self.marker_i, si.Jp.T @ f)

@@ -147,13 +147,9 @@ class System:
             if body >= 0:
                 f[self.body_slice(body)] += gen
 
-        vel = None
+        velocities = self.marker_velocity_blocks(w)
         for load in self.loads:
-            if hasattr(load, "apply_with_velocity"):
-                vel = self.marker_velocity_blocks(w) if vel is None else vel
-                load.apply_with_velocity(states, vel, add)
-            else:
-                load.apply(states, t, inputs, add)
+            load.apply(states, velocities, t, inputs, add)
         return f
 
     def accelerations(self, q: Configuration, w: np.ndarray, t: float, inputs, states=None):

@@ -233,7 +233,7 @@ def _reaction(system: System, spec):
 
 def _stress(system: System, bld: _Builder, spec):
     """Recovered stress at the element nearest ``at``: the largest fibre stress of a beam
-    (at the nearer element end), or the von Mises stress on a shell surface [Pa]."""
+    (the larger of its two ends), or the von Mises stress on a shell surface [Pa]."""
     b = bld.names.index(spec.where.body)
     red = system.bodies[b].reduced
     kinds = [k for k in ("beam", "shell") if red is not None and f"{k}_centres" in red.stress]
