@@ -79,7 +79,9 @@ class PartitionedODE:
             message = self.solver.step()
             if self.solver.status == "failed":
                 raise SolverError(f"t = {self.solver.t:.6g} s: {self.method} failed ({message})")
-            if self._needs_rebase():
+            # re-base only short of t_end: a fresh solver has no dense output to sample
+            # there; the next call checks again after its first step
+            if self.solver.t < t_end and self._needs_rebase():
                 _, q, w = self._full_state(self.solver.y, self.solver.t)
                 self._restart(self.solver.t, q, w)
                 self.n_rebase += 1

@@ -152,6 +152,11 @@ class System:
             load.apply(states, velocities, t, inputs, add)
         return f
 
+    def rate_along(self, q: Configuration, w: np.ndarray, fn):
+        """d/dt fn(q(t)) for q moving with velocities w: central differences on the group."""
+        eps = 1e-7 / max(1.0, np.abs(w).max())
+        return (fn(self.retract(q, eps * w)) - fn(self.retract(q, -eps * w))) / (2 * eps)
+
     def accelerations(self, q: Configuration, w: np.ndarray, t: float, inputs, states=None):
         """w_dot and lambda of the index-1 form
         [[M, Phi_q^T], [Phi_q, 0]] [w_dot; lambda] = [Q - h; -J_dot w - Phi_tt]."""
@@ -162,10 +167,8 @@ class System:
         n, nc = self.n, J.shape[0]
         if nc == 0:
             return np.linalg.solve(M, f), np.zeros(0)
-        eps = 1e-7 / max(1.0, np.abs(w).max())
-        jdot_w = (self.constraints(self.retract(q, eps * w), t=t, inputs=inputs)[1]
-                  - self.constraints(self.retract(q, -eps * w), t=t, inputs=inputs)[1]
-                  ) @ w / (2 * eps) + self.constraint_time_derivatives(t, inputs)[1]
+        jdot = self.rate_along(q, w, lambda qq: self.constraints(qq, t=t, inputs=inputs)[1])
+        jdot_w = jdot @ w + self.constraint_time_derivatives(t, inputs)[1]
         K = np.zeros((n + nc, n + nc))
         K[:n, :n], K[:n, n:], K[n:, :n] = M, J.T, J
         try:

@@ -198,7 +198,7 @@ def _sensor(spec, system: System, bld: _Builder, marker, joint_markers, undeform
 
 
 def _acceleration(system: System, marker: int, c: int):
-    """a_P = Jp w_dot + J_dot_p w (the second term by central differences along w)."""
+    """a_P = Jp w_dot + J_dot_p w (the second term from System.rate_along)."""
     body = system.markers[marker].body
     if body < 0:
         return lambda s: 0.0
@@ -206,9 +206,8 @@ def _acceleration(system: System, marker: int, c: int):
 
     def acc(s):
         w_dot, _ = s.dynamics
-        eps = 1e-7 / max(1.0, np.abs(s.w).max())
-        jp = [system.marker_states(system.retract(s.q, e * s.w))[marker].Jp for e in (eps, -eps)]
-        return float((s.states[marker].Jp @ w_dot[sl] + (jp[0] - jp[1]) @ s.w[sl] / (2 * eps))[c])
+        jp_dot = system.rate_along(s.q, s.w, lambda qq: system.marker_states(qq)[marker].Jp)
+        return float((s.states[marker].Jp @ w_dot[sl] + jp_dot @ s.w[sl])[c])
     return acc
 
 
