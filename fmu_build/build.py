@@ -48,10 +48,9 @@ def build_fmu(scenario, output, *, cache_dir=None) -> Path:
         plant_dir.mkdir()
         shutil.copy2(scenario, plant_dir / "scene.toml")
         bodies = {}
-        for body in plant.system.bodies:
-            if body.reduced is not None:
-                body.reduced.save(plant_dir / f"{body.name}.npz")
-                bodies[body.name] = f"{body.name}.npz"
+        for name, body in plant.scene_bodies.items():     # as reduced: the FMU compiles again
+            body.save(plant_dir / f"{name}.npz")
+            bodies[name] = f"{name}.npz"
         spec = interface(scene, bodies)
         (plant_dir / "interface.json").write_text(json.dumps(spec, indent=2))
         script = tmp / f"{ident}.py"

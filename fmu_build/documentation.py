@@ -19,6 +19,13 @@ def versions() -> dict:
     return out
 
 
+def _shortcuts(plant) -> str:
+    if not plant.shortcuts:
+        return ""
+    items = "".join(f"<li>{html.escape(s)}</li>" for s in plant.shortcuts)
+    return f"<p>Simplified exactly before integration:</p><ul>{items}</ul>\n"
+
+
 def write_documentation(folder: Path, scene, plant, spec: dict, ident: str) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     e = html.escape
@@ -26,7 +33,7 @@ def write_documentation(folder: Path, scene, plant, spec: dict, ident: str) -> P
     bodies = []
     for body in plant.system.bodies:
         if body.reduced is not None:
-            f = body.reduced.frequencies_hz
+            f = body.natural_frequencies_hz()
             zeta = np.diag(body.damping) / (2 * np.sqrt(np.maximum(body.stiffness, 1e-300)))
             bodies.append((body.name, f"flexible, {body.n_modes} modes"
                            + (", fixed to ground" if body.grounded else ", floating frame"),
@@ -45,8 +52,8 @@ def write_documentation(folder: Path, scene, plant, spec: dict, ident: str) -> P
 orthonormalised Craig-Bampton modes in the floating frame of reference, joints as
 constraints with Lagrange multipliers, integrated by generalized-alpha (index 3) inside each
 communication step. Gravity {e(str(list(scene.gravity)))} m/s<sup>2</sup>.</p>
-<h2>Bodies</h2>
-<table border="1"><tr><th>body</th><th>kind</th><th>natural frequencies of the retained modes [Hz]</th>
+{_shortcuts(plant)}<h2>Bodies</h2>
+<table border="1"><tr><th>body</th><th>kind</th><th>natural frequencies of the body on its own, retained modes [Hz]</th>
 <th>modal damping ratios</th><th>mass [kg]</th></tr>{rows(bodies)}</table>
 <h2>Variables</h2>
 <table border="1"><tr><th>name</th><th>kind</th><th>unit</th><th>start</th><th>description</th></tr>

@@ -82,7 +82,8 @@ def test_model_description(fmu):
     with zipfile.ZipFile(fmu) as z:
         page = z.read("documentation/index.html").decode()
         names = z.namelist()
-    assert "13.3" in page and "numpy" in page and "motor_torque" in page and "fmi2Discard" in page
+    assert "9.25, 28.61" in page and "lumped into" in page
+    assert "numpy" in page and "motor_torque" in page and "fmi2Discard" in page
     assert "resources/plant/pendulum.npz" in names and "resources/flexfmu/fe/beam.py" in names
     assert [n for n in names if n.startswith("binaries/")] == ["binaries/linux64/pendulum_free.so"]
 

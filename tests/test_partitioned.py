@@ -50,7 +50,9 @@ def test_partitioned_path_agrees_with_generalized_alpha():
     for t in (0.05, 0.1):
         ga.advance_to(t)
         ode.advance_to(t)
-        assert np.abs(ga.state.q.r[1] - ode.q.r[1]).max() < 1e-7
+        tip_ga = plant.measure(ga.state.q, ga.state.w, plant.inputs)
+        tip_ode = plant.measure(ode.q, ode.w, plant.inputs)
+        assert max(abs(tip_ga[k] - tip_ode[k]) for k in ("tip_x", "tip_y")) < 1e-7
         assert np.abs(np.concatenate(ga.state.q.a) - np.concatenate(ode.q.a)).max() < 1e-6
     assert ode.max_drift < 1e-10
 

@@ -1,6 +1,7 @@
 """The reference scenes of SCENES.md against exact and independent solutions."""
 
 import csv
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -46,7 +47,11 @@ def test_beam_converges_with_modes_and_elements(tmp_path):
     ("plate_gravity.toml", None),
     ("plate_gravity_harmonic.toml", lambda t: -100.0 * np.sin(300.0 * t))])
 def test_plate_against_full_fe_integration(name, load):
+    """The 40-mode reduction against the full FE model under the same average-acceleration
+    time integration (h = 1e-4 s): the reference is exact in space, not in time, so the
+    plant runs generalized-alpha with rho_inf = 1 (that same scheme), not modal_exact."""
     scene = load_scene(SCENARIOS / name)
+    scene = replace(scene, solver=replace(scene.solver, method="generalized_alpha"))
     r = simulate(scene)
     ref = plate_full_newmark(scene.bodies["plate"].model, load)
     assert peak_error(r.values["uz_center"], ref) < 0.01
@@ -115,9 +120,9 @@ def test_run_command_writes_the_csv_contract(tmp_path):
 
 def test_simulate_uses_the_solver_of_the_scene_it_is_given():
     """A plant built once serves scenes that differ in solver settings only."""
-    from dataclasses import replace
     scene = load_scene(SCENARIOS / "beam_static.toml")
-    scene = replace(scene, output=replace(scene.output, end_time=0.05))
+    scene = replace(scene, output=replace(scene.output, end_time=0.05),
+                    solver=replace(scene.solver, method="generalized_alpha"))
     plant = build_plant(scene)
     fine = simulate(scene, plant=plant)
     coarse = simulate(replace(scene, solver=replace(scene.solver, step=1e-3)), plant=plant)

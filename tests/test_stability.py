@@ -1,6 +1,8 @@
 """Numerical stability: long runs, large steps, extreme loads."""
 
 import csv
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -28,17 +30,20 @@ def test_100_seconds_of_damped_free_swing_stay_bounded(tmp_path):
 
 
 def test_step_ten_times_the_highest_mode_period(tmp_path):
-    plant = build_plant(load_scene(SCENARIOS / "pendulum_free.toml"))
-    f_max = plant.system.bodies[0].reduced.frequencies_hz.max()
-    h = 10.0 / f_max
-    path = variant(tmp_path, "pendulum_free.toml", ("step = 1e-3", f"step = {h:.6g}"),
-                   ("interval = 1e-3", f"interval = {h:.6g}"))
-    coarse = simulate(load_scene(path))
-    fine = simulate(load_scene(SCENARIOS / "pendulum_free.toml"))
-    assert h > 5e-3 and np.all(np.isfinite(coarse.values["tip_y"]))
-    # stable, and still the same swing to within a few centimetres
-    t_end = fine.t[-1]
-    assert abs(np.interp(t_end, coarse.t, coarse.values["tip_y"]) - fine.values["tip_y"][-1]) < 0.05
+    """Stable at 10 periods of the highest retained mode, and still second order there."""
+    scene = load_scene(SCENARIOS / "pendulum_free.toml")
+    plant = build_plant(scene)
+    fine = simulate(scene, plant=plant)                   # h = 1 ms
+    h = 10.0 / plant.system.bodies[0].natural_frequencies_hz().max()
+    errors = []
+    for step in (h, h / 2):
+        coarse = simulate(replace(scene, solver=replace(scene.solver, step=step),
+                                  output=replace(scene.output, interval=step)), plant=plant)
+        assert np.all(np.isfinite(coarse.values["tip_y"]))
+        errors.append(np.abs(coarse.values["tip_y"]
+                             - np.interp(coarse.t, fine.t, fine.values["tip_y"])).max())
+    assert h > 1e-2 and errors[0] < 0.01                  # seen: 6.0e-4 m over the 3 s swing
+    assert errors[0] / errors[1] == pytest.approx(4.0, abs=1.0)
 
 
 def test_extreme_torque_stops_with_a_clear_error_not_nan(tmp_path):

@@ -165,7 +165,7 @@ class GeneralizedAlpha:
             w_dot = ((1 - am) * acc + am * s.acc - af * s.w_dot) / (1 - af)
             return acc, w, w_dot
 
-        acc0 = (af * s.w_dot - am * s.acc) / (1 - am)          # predictor: w_dot_{n+1} = 0
+        acc0 = (s.w_dot - am * s.acc) / (1 - am)     # predictor: w_dot_{n+1} = w_dot_n
         dq = acc_part + h * beta * acc0
         lam = s.lam.copy()
         n = sys_.n
@@ -184,7 +184,8 @@ class GeneralizedAlpha:
                 raise SolverError(f"t = {t1:.6g} s: non-finite residual in Newton iteration {it}")
             if self._lu is None or self._lu[1] != h:
                 self._factorize(M, J, h, bprime)
-            delta = sla.lu_solve(self._lu[0], -np.concatenate([res / bprime, phi]))
+            delta = sla.lu_solve(self._lu[0], -np.concatenate([res / bprime, phi]),
+                                 check_finite=False)
             self.n_iterations += 1
             dq = dq + delta[:n] / h
             lam = lam + bprime * delta[n:]

@@ -24,6 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg as sla
 
 from ..modal.invariants import Invariants
 from ..modal.reduced_body import ReducedBody
@@ -76,16 +77,26 @@ class BodyModel:
 
     # --- mass blocks ------------------------------------------------------------------
 
+    def __post_init__(self):
+        """Flattened invariants for the mode sums below (sum_k a_k X_k = a @ X_flat)."""
+        inv, m = self.inv, self.n_modes
+        csym = inv.inertia_qq + inv.inertia_qq.transpose(1, 0, 2, 3)   # symmetric in k, l
+        flat = {"_A": inv.first_moment_q.reshape(m, 9),
+                "_B": (inv.inertia_q + inv.inertia_q.transpose(0, 2, 1)).reshape(m, 9),
+                "_C": csym.reshape(m, m * 9),
+                "_D": inv.rotation_coupling_q.reshape(m, 3 * m)}
+        for name, value in flat.items():
+            object.__setattr__(self, name, value)
+
     def blocks(self, a: np.ndarray):
-        """Mvw (3, 3), J (3, 3), Mwa (3, m) and dJ/da_k (m, 3, 3) at modal coordinates a."""
-        inv = self.inv
-        Mvw = inv.translation_rotation + np.einsum("k,kij->ij", a, inv.first_moment_q)
-        Bsym = inv.inertia_q + inv.inertia_q.transpose(0, 2, 1)
-        Csym = inv.inertia_qq + inv.inertia_qq.transpose(1, 0, 2, 3)
-        dJ = Bsym + np.einsum("l,klij->kij", a, Csym)
-        J = inv.inertia + np.einsum("k,kij->ij", a, Bsym + 0.5 * np.einsum("l,klij->kij", a, Csym))
-        Mwa = inv.rotation_coupling + np.einsum("k,kil->il", a, inv.rotation_coupling_q)
-        return Mvw, J, Mwa, dJ
+        """Mvw (3, 3), J (3, 3), Mwa (3, m) and dJ/da_k (m, 9: each 3 x 3 flattened) at
+        modal coordinates a."""
+        inv, m = self.inv, self.n_modes
+        quadratic = (a @ self._C).reshape(m, 9)
+        Mvw = inv.translation_rotation + (a @ self._A).reshape(3, 3)
+        J = inv.inertia + (a @ (self._B + 0.5 * quadratic)).reshape(3, 3)
+        Mwa = inv.rotation_coupling + (a @ self._D).reshape(3, m)
+        return Mvw, J, Mwa, self._B + quadratic
 
     def mass_matrix(self, A: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Mass matrix (n_dof, n_dof) for the velocities w = [r_dot, omega, a_dot]."""
@@ -93,11 +104,10 @@ class BodyModel:
         if self.grounded:
             return np.eye(m)
         Mvw, J, Mwa, _ = self.blocks(a)
-        St = self.inv.translation_coupling
         M = np.zeros((6 + m, 6 + m))
         M[:3, :3] = self.inv.mass * np.eye(3)
         M[:3, 3:6] = A @ Mvw
-        M[:3, 6:] = A @ St
+        M[:3, 6:] = A @ self.inv.translation_coupling
         M[3:6, 3:6] = J
         M[3:6, 6:] = Mwa
         M[6:, 6:] = np.eye(m)
@@ -110,25 +120,36 @@ class BodyModel:
         m = self.n_modes
         if self.grounded:
             return np.zeros(m)
-        inv = self.inv
         Mvw, J, Mwa, dJ = self.blocks(a)
-        St = inv.translation_coupling
+        St = self.inv.translation_coupling
         rd, om, ad = w[:3], w[3:6], w[6:]
         vb = A.T @ rd
-        Mvw_dot = np.einsum("k,kij->ij", ad, inv.first_moment_q)
-        J_dot = np.einsum("k,kij->ij", ad, dJ)
-        Mwa_dot = np.einsum("k,kil->il", ad, inv.rotation_coupling_q)
+        Mvw_dot = (ad @ self._A).reshape(3, 3)
+        J_dot = (ad @ dJ).reshape(3, 3)
+        Mwa_dot = (ad @ self._D).reshape(3, m)
         p_v_rot = Mvw @ om + St @ ad                     # dT/dvb without the m vb part
         p_w = Mvw.T @ vb + J @ om + Mwa @ ad
-        dT_da = (np.einsum("i,kij,j->k", vb, inv.first_moment_q, om)
-                 + 0.5 * np.einsum("i,kij,j->k", om, dJ, om)
-                 + np.einsum("i,kil,l->k", om, inv.rotation_coupling_q, ad))
+        dT_da = (self._A @ np.outer(vb, om).ravel() + 0.5 * (dJ @ np.outer(om, om).ravel())
+                 + self._D @ np.outer(om, ad).ravel())
         h = np.empty(6 + m)
         h[:3] = A @ (Mvw_dot @ om + cross(om, p_v_rot))
         h[3:6] = (-Mvw.T @ cross(om, vb) + Mvw_dot.T @ vb + J_dot @ om + Mwa_dot @ ad
                   + cross(om, p_w) + cross(vb, p_v_rot))
         h[6:] = -St.T @ cross(om, vb) + Mwa_dot.T @ om - dT_da
         return h
+
+    def natural_frequencies_hz(self) -> np.ndarray:
+        """Undamped natural frequencies [Hz] of the body on its own (free-floating, or on
+        its supports when grounded) at a = 0: the eigenvalues of (K, M) over all its
+        coordinates, rigid-body zeros left out. With modes M-orthogonal to the rigid
+        motions these are the modal frequencies; after lumping they are not."""
+        if self.grounded or not self.n_modes:
+            return np.sqrt(np.maximum(self.stiffness, 0.0)) / (2 * np.pi)
+        K = np.zeros((self.n_dof, self.n_dof))
+        K[6:, 6:] = np.diag(self.stiffness)
+        omega2 = sla.eigh(K, self.mass_matrix(np.eye(3), np.zeros(self.n_modes)),
+                          eigvals_only=True)[6:]
+        return np.sqrt(np.maximum(omega2, 0.0)) / (2 * np.pi)
 
     def kinetic_energy(self, A, a, w) -> float:
         return 0.5 * float(w @ self.mass_matrix(A, a) @ w)

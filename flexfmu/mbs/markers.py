@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .rotations import skew
+from .rotations import skew, skew_columns
 
 
 @dataclass(frozen=True)
@@ -45,33 +45,45 @@ class MarkerState:
     Jr: np.ndarray
 
 
-def evaluate(marker: Marker, body, r, A, a) -> MarkerState:
-    """Marker kinematics on ``body`` (a BodyModel, or None for ground)."""
-    if body is None:
-        z = np.zeros((3, 0))
-        return MarkerState(np.asarray(marker.point, float), marker.frame, z, np.zeros((3, 3, 0)), z)
-    m = body.n_modes
-    if marker.node is not None and m:
-        phi = body.reduced.modes_t[marker.node]          # (3, m)
-        psi = body.reduced.modes_r[marker.node]
-        u = marker.point + phi @ a
-        C = (np.eye(3) + skew(psi @ a)) @ marker.frame
-    else:
-        phi = psi = np.zeros((3, m))
-        u, C = np.asarray(marker.point, float), marker.frame
-    nb = body.n_dof
-    Jp, Jr = np.zeros((3, nb)), np.zeros((3, nb))
-    Ju = np.zeros((3, 3, nb))
-    o = 0 if body.grounded else 6
-    Jp[:, o:] = A @ phi
-    Jr[:, o:] = A @ psi
-    for i in range(3):
-        Ju[i][:, o:] = -A @ skew(marker.frame[:, i]) @ psi
-    if not body.grounded:
-        Jp[:, :3] = np.eye(3)
-        Jp[:, 3:6] = -A @ skew(u)
-        Jr[:, 3:6] = A
-        for i in range(3):
-            Ju[i][:, 3:6] = -A @ skew(C[:, i])
-    p = (np.zeros(3) if body.grounded else r) + A @ u
-    return MarkerState(p, A @ C, Jp, Ju, Jr)
+class MarkerKinematics:
+    """Marker kinematics on ``body`` (a BodyModel, or None for ground), with the constant
+    parts (node shapes, and the frame columns crossed with the rotation shapes) computed
+    once."""
+
+    def __init__(self, marker: Marker, body):
+        self.point, self.frame = np.asarray(marker.point, float), marker.frame
+        self.body = body
+        if body is None:
+            z = np.zeros((3, 0))
+            self.ground = MarkerState(self.point, self.frame, z, np.zeros((3, 3, 0)), z)
+            return
+        m = body.n_modes
+        self.offset = 0 if body.grounded else 6
+        self.on_node = marker.node is not None and m > 0
+        if self.on_node:
+            self.phi = body.reduced.modes_t[marker.node]          # (3, m)
+            self.psi = body.reduced.modes_r[marker.node]
+            # d(c_i)/da = -skew(c0_i) Psi for the frame columns c_i = (I + skew(Psi a)) c0_i
+            self.frame_rates = -np.matmul(skew_columns(self.frame), self.psi)   # (3, 3, m)
+
+    def state(self, r, A, a) -> MarkerState:
+        body = self.body
+        if body is None:
+            return self.ground
+        nb, o = body.n_dof, self.offset
+        Jp, Jr, Ju = np.zeros((3, nb)), np.zeros((3, nb)), np.zeros((3, 3, nb))
+        if self.on_node:
+            u = self.point + self.phi @ a
+            C = self.frame + skew(self.psi @ a) @ self.frame
+            Jp[:, o:] = A @ self.phi
+            Jr[:, o:] = A @ self.psi
+            Ju[:, :, o:] = np.matmul(A, self.frame_rates)
+        else:
+            u, C = self.point, self.frame
+        if not body.grounded:
+            Jp[:, :3] = np.eye(3)
+            Jp[:, 3:6] = -A @ skew(u)
+            Jr[:, 3:6] = A
+            Ju[:, :, 3:6] = -np.matmul(A, skew_columns(C))
+        p = A @ u if body.grounded else r + A @ u
+        return MarkerState(p, A @ C, Jp, Ju, Jr)

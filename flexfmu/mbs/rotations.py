@@ -10,6 +10,14 @@ def skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
+def skew_columns(C: np.ndarray) -> np.ndarray:
+    """(3, 3, 3) stack of skew(C[:, i]) for the columns of C."""
+    S = np.zeros((3, 3, 3))
+    S[:, 0, 1], S[:, 0, 2], S[:, 1, 2] = -C[2], C[1], -C[0]
+    S[:, 1, 0], S[:, 2, 0], S[:, 2, 1] = C[2], -C[1], C[0]
+    return S
+
+
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a x b for 3-vectors (np.cross spends most of its time on axis handling)."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],

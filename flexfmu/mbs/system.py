@@ -15,7 +15,7 @@ from ..errors import SolverError
 from .body import BodyModel
 from .joints import EQUATIONS as EQUATIONS_OF
 from .joints import Joint, coordinate, n_equations, primitives
-from .markers import Marker, evaluate
+from .markers import Marker, MarkerKinematics
 from .rotations import expm_so3
 
 
@@ -45,8 +45,12 @@ class System:
         self.n = int(self.offsets[-1])
         self.n_constraints = sum(n_equations(j) for j in self.joints)
         self.active_rows = np.arange(self.n_constraints)   # reduced by redundancy removal
-        self._ground_states = {i: evaluate(mk, None, None, None, None)
-                               for i, mk in enumerate(self.markers) if mk.body < 0}
+        self._kinematics = [MarkerKinematics(mk, self.bodies[mk.body] if mk.body >= 0 else None)
+                            for mk in self.markers]
+        used = {i for jt in self.joints for i in (jt.marker_i, jt.marker_j)}
+        used |= {getattr(ld, k) for ld in self.loads for k in ("marker", "marker_i", "marker_j")
+                 if hasattr(ld, k)}
+        self.dynamic_markers = sorted(used)       # the markers the equations of motion use
 
     # --- configuration ----------------------------------------------------------------
 
@@ -75,10 +79,19 @@ class System:
 
     # --- kinematics -------------------------------------------------------------------
 
-    def marker_states(self, q: Configuration):
-        return [self._ground_states[i] if mk.body < 0 else
-                evaluate(mk, self.bodies[mk.body], q.r[mk.body], q.A[mk.body], q.a[mk.body])
-                for i, mk in enumerate(self.markers)]
+    def marker_states(self, q: Configuration, which=None):
+        """MarkerState of each marker in ``which`` (default: the dynamic markers), None for
+        the others; sensors ask for ``range(len(self.markers))``."""
+        states = [None] * len(self.markers)
+        for i in (self.dynamic_markers if which is None else which):
+            b = self.markers[i].body
+            states[i] = self._kinematics[i].state(q.r[b], q.A[b], q.a[b]) if b >= 0 else \
+                self._kinematics[i].state(None, None, None)
+        return states
+
+    @property
+    def all_markers(self) -> range:
+        return range(len(self.markers))
 
     def marker_velocity_blocks(self, w: np.ndarray):
         """Velocity coordinates of each marker's body (empty on ground)."""

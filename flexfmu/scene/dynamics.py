@@ -61,8 +61,10 @@ ODE_METHODS = ("RK45", "DOP853", "Radau", "BDF", "LSODA")
 @dataclass(frozen=True)
 class SolverSpec:
     """``generalized_alpha`` (step, rho_inf, newton_tol), ``modal_exact`` (linear structures
-    fixed to ground), or a coordinate-partitioned ODE method of scipy (rtol, atol, max_step)."""
-    method: str = "generalized_alpha"
+    fixed to ground), a coordinate-partitioned ODE method of scipy (rtol, atol, max_step),
+    or ``auto``: modal_exact where it applies, else generalized_alpha. ``shortcuts``: let
+    the compile step lump welded rigid bodies into flexible ones (``flexfmu.sim.compile``)."""
+    method: str = "auto"
     step: float = 1e-3
     rho_inf: float = 0.8
     newton_tol: float = 1e-10
@@ -72,6 +74,7 @@ class SolverSpec:
     max_step: float | None = None          # None: no limit
     tolerance: float | None = None         # generalized-alpha error control; None: fixed step
     reuse_jacobian: bool = False
+    shortcuts: bool = True
 
 
 @dataclass(frozen=True)
@@ -192,15 +195,15 @@ def read_sensor(t: Table) -> SensorSpec:
 def read_solver(t: Table | None) -> SolverSpec:
     if t is None:
         return SolverSpec()
-    spec = SolverSpec(t.string("method", "generalized_alpha",
-                               choices=("generalized_alpha", "modal_exact") + ODE_METHODS),
+    spec = SolverSpec(t.string("method", "auto",
+                               choices=("auto", "generalized_alpha", "modal_exact") + ODE_METHODS),
                       t.number("step", 1e-3, positive=True), t.number("rho_inf", 0.8, minimum=0.0),
                       t.number("newton_tol", 1e-10, positive=True),
                       t.string("initial_state", "assembled", choices=("assembled", "static")),
                       t.number("rtol", 1e-8, positive=True), t.number("atol", 1e-10, positive=True),
                       t.number("max_step", None, positive=True),
                       t.number("tolerance", None, positive=True),
-                      t.boolean("reuse_jacobian", False))
+                      t.boolean("reuse_jacobian", False), t.boolean("shortcuts", True))
     if spec.rho_inf > 1:
         raise t.error("rho_inf", "must lie in [0, 1]", spec.rho_inf)
     t.done()

@@ -19,8 +19,10 @@ from ..mbs.rotations import frame_from_axis
 from ..mbs.system import Configuration, System
 from ..modal.cache import reduce_cached
 from ..modal.eigen import rigid_body_modes
+from ..modal.lumped import lump_point_mass
 from ..scene import FlexibleBody, Scene
 from ..scene.dynamics import COMPONENTS, GROUND, Attachment
+from .compile import find_lumps
 
 
 class Sample:
@@ -29,7 +31,7 @@ class Sample:
 
     def __init__(self, system: System, q, w, t, inputs):
         self.system, self.q, self.w, self.t, self.inputs = system, q, w, t, inputs
-        self.states = system.marker_states(q)
+        self.states = system.marker_states(q, system.all_markers)
         self.velocities = system.marker_velocity_blocks(w)
         self._dynamics = None
 
@@ -53,6 +55,8 @@ class Plant:
     sensors: dict                      # name -> callable(Sample) -> float
     inputs: dict
     removed_constraints: list = field(default_factory=list)
+    shortcuts: tuple = ()              # what the compile step changed, in words
+    scene_bodies: dict = field(default_factory=dict)   # name -> ReducedBody, before compiling
 
     def sample(self, q, w, inputs, t: float = 0.0) -> Sample:
         return Sample(self.system, q, w, t, inputs)
@@ -63,24 +67,42 @@ class Plant:
 
 
 class _Builder:
+    """Bodies and markers of the system; rigid bodies lumped into a flexible body (see
+    :mod:`.compile`) are addressed through that body."""
+
     def __init__(self, scene: Scene, cache_dir, reduced: dict):
         self.scene = scene
-        self.names = list(scene.bodies)
-        self.bodies, self.positions, self.reduced = [], [], {}
-        for name, spec in scene.bodies.items():
+        self.reduced = {}
+        for spec in scene.flexible_bodies:
+            body = reduced.get(spec.name) if spec.model is None else \
+                reduce_cached(_check_supports(scene, spec), spec.reduction, cache_dir=cache_dir)
+            if body is None:
+                raise InputError("no reduced body given for this flexible body",
+                                 where=scene.file, field=f"bodies.{spec.name}", value=None)
+            self.reduced[spec.name] = body
+        self.scene_bodies = dict(self.reduced)
+        self.lumps = find_lumps(scene, self.reduced) if scene.solver.shortcuts else []
+        for lump in self.lumps:
+            rigid = scene.bodies[lump.rigid]
+            self.reduced[lump.flexible] = lump_point_mass(self.reduced[lump.flexible], lump.node,
+                                                          rigid.mass, rigid.inertia)
+        self.host = {lump.rigid: lump.flexible for lump in self.lumps}
+        self.names = [name for name in scene.bodies if name not in self.host]
+        self.bodies, self.positions = [], []
+        for name in self.names:
+            spec = scene.bodies[name]
             if isinstance(spec, FlexibleBody):
-                body = reduced.get(name) if spec.model is None else \
-                    reduce_cached(_check_supports(scene, spec), spec.reduction, cache_dir=cache_dir)
-                if body is None:
-                    raise InputError("no reduced body given for this flexible body",
-                                     where=scene.file, field=f"bodies.{name}", value=None)
+                body = self.reduced[name]
                 self.bodies.append(BodyModel.flexible(body, grounded=body.supported))
                 self.positions.append(np.zeros(3))
-                self.reduced[name] = body
             else:
                 self.bodies.append(BodyModel.rigid(name, spec.mass, spec.inertia))
                 self.positions.append(np.asarray(spec.position, float))
         self.markers: list[Marker] = []
+
+    def index(self, name: str) -> int:
+        """Index in the system of scene body ``name``."""
+        return self.names.index(self.host.get(name, name))
 
     def marker(self, att: Attachment, frame=np.eye(3), field_name="") -> int:
         """Index of a new marker at an attachment, with ``frame`` (global = body axes at t = 0)."""
@@ -88,9 +110,10 @@ class _Builder:
         if att.body == GROUND:
             self.markers.append(Marker(-1, at, frame))
         else:
-            b = self.names.index(att.body)
-            if att.body in self.reduced:
-                body = self.reduced[att.body]
+            b = self.index(att.body)
+            name = self.names[b]
+            if name in self.reduced:
+                body = self.reduced[name]
                 try:
                     k = nearest_node(body.coords, body.node_ids, at)
                 except InputError as exc:
@@ -118,7 +141,8 @@ def build_plant(scene: Scene, *, cache_dir=None, reduced: dict | None = None) ->
     ``reduced``: name -> ReducedBody for a scene read with ``with_fe=False``."""
     bld = _Builder(scene, cache_dir, reduced or {})
     joints, joint_markers = [], {}
-    for spec in scene.joints:
+    removed_joints = {lump.joint for lump in bld.lumps}
+    for spec in (j for j in scene.joints if j.name not in removed_joints):
         frame = frame_from_axis(spec.axis)
         i = bld.marker(spec.i, frame, f"joints.{spec.name}.at")
         j = bld.marker(spec.j, frame, f"joints.{spec.name}.at")
@@ -154,7 +178,8 @@ def build_plant(scene: Scene, *, cache_dir=None, reduced: dict | None = None) ->
         q0, _ = static_equilibrium(system, q0, inputs=scene.inputs)
     sensors = {s.name: _sensor(s, system, bld, sensor_markers.get(s.name), joint_markers,
                                undeformed) for s in scene.sensors}
-    return Plant(scene, system, q0, w0, sensors, dict(scene.inputs), removed)
+    return Plant(scene, system, q0, w0, sensors, dict(scene.inputs), removed,
+                 tuple(lump.describe() for lump in bld.lumps), bld.scene_bodies)
 
 
 def _sensor(spec, system: System, bld: _Builder, marker, joint_markers, undeformed):
@@ -171,7 +196,7 @@ def _sensor(spec, system: System, bld: _Builder, marker, joint_markers, undeform
         if spec.frame == "body" and mk.node is not None:
             phi = system.bodies[mk.body].reduced.modes_t[mk.node][c]
             return lambda s: float(phi @ s.q.a[mk.body])
-        p0 = system.marker_states(undeformed)[marker].p[c]
+        p0 = system.marker_states(undeformed, [marker])[marker].p[c]
         return lambda s: float(s.states[marker].p[c] - p0)
     if spec.kind in ("joint_angle", "joint_rate"):
         i, j, kind = joint_markers[spec.joint]
@@ -185,7 +210,7 @@ def _sensor(spec, system: System, bld: _Builder, marker, joint_markers, undeform
     if spec.kind == "reaction":
         return _reaction(system, spec)
     if spec.kind == "modal":
-        b = bld.names.index(spec.where.body)
+        b = bld.index(spec.where.body)
         if spec.mode > system.bodies[b].n_modes:
             raise InputError(f"the body has {system.bodies[b].n_modes} modes", field=spec.name,
                              value=spec.mode)
@@ -206,7 +231,7 @@ def _acceleration(system: System, marker: int, c: int):
 
     def acc(s):
         w_dot, _ = s.dynamics
-        jp_dot = system.rate_along(s.q, s.w, lambda qq: system.marker_states(qq)[marker].Jp)
+        jp_dot = system.rate_along(s.q, s.w, lambda qq: system.marker_states(qq, [marker])[marker].Jp)
         return float((s.states[marker].Jp @ w_dot[sl] + jp_dot @ s.w[sl])[c])
     return acc
 
@@ -233,7 +258,7 @@ def _reaction(system: System, spec):
 def _stress(system: System, bld: _Builder, spec):
     """Recovered stress at the element nearest ``at``: the largest fibre stress of a beam
     (the larger of its two ends), or the von Mises stress on a shell surface [Pa]."""
-    b = bld.names.index(spec.where.body)
+    b = bld.index(spec.where.body)
     red = system.bodies[b].reduced
     kinds = [k for k in ("beam", "shell") if red is not None and f"{k}_centres" in red.stress]
     if not kinds:

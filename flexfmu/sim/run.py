@@ -14,6 +14,7 @@ from ..integrate.generalized_alpha import GeneralizedAlpha
 from ..integrate.modal_exact import ModalExact
 from ..integrate.partitioned import PartitionedODE
 from ..scene import Scene
+from .compile import choose_method
 from .pid import DiscretePID
 from .plant import Plant, build_plant
 from .watch import DeformationWatch
@@ -60,17 +61,18 @@ def grid(end_time: float, interval: float) -> np.ndarray:
 
 
 def make_integrator(plant: Plant, solver=None):
-    """The integrator ``solver`` (default: the plant scene's) describes: generalized-alpha,
-    or a coordinate-partitioned ODE method."""
+    """The integrator ``solver`` (default: the plant scene's) describes: exact modal
+    integration, generalized-alpha, or a coordinate-partitioned ODE method."""
     s = plant.scene.solver if solver is None else solver
-    if s.method == "modal_exact":
+    method = choose_method(s.method, plant.system)
+    if method == "modal_exact":
         return ModalExact(plant.system, plant.q0, plant.w0, inputs=plant.inputs)
-    if s.method == "generalized_alpha":
+    if method == "generalized_alpha":
         return GeneralizedAlpha(plant.system, plant.q0, plant.w0, step=s.step,
                                 rho_inf=s.rho_inf, newton_tol=s.newton_tol,
                                 tolerance=s.tolerance, reuse_across_steps=s.reuse_jacobian,
                                 inputs=plant.inputs)
-    return PartitionedODE(plant.system, plant.q0, plant.w0, method=s.method, rtol=s.rtol,
+    return PartitionedODE(plant.system, plant.q0, plant.w0, method=method, rtol=s.rtol,
                           atol=s.atol, max_step=s.max_step or np.inf, inputs=plant.inputs)
 
 
