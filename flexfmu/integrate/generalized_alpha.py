@@ -177,9 +177,9 @@ class GeneralizedAlpha:
             acc, w, w_dot = kinematics(dq)
             q = sys_.retract(s.q, h * dq)
             states = sys_.marker_states(q)
-            M = sys_.mass_matrix(q)
+            M, f = sys_.mass_and_forces(q, w, t1, self.inputs, states)
             phi, J = sys_.constraints(q, states, t1, self.inputs)
-            res = M @ w_dot - sys_.forces(q, w, t1, self.inputs, states) + J.T @ lam
+            res = M @ w_dot - f + J.T @ lam
             if not (np.all(np.isfinite(res)) and np.all(np.isfinite(phi))):
                 raise SolverError(f"t = {t1:.6g} s: non-finite residual in Newton iteration {it}")
             if self._lu is None or self._lu[1] != h:

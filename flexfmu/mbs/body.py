@@ -98,12 +98,13 @@ class BodyModel:
         Mwa = inv.rotation_coupling + (a @ self._D).reshape(3, m)
         return Mvw, J, Mwa, self._B + quadratic
 
-    def mass_matrix(self, A: np.ndarray, a: np.ndarray) -> np.ndarray:
-        """Mass matrix (n_dof, n_dof) for the velocities w = [r_dot, omega, a_dot]."""
+    def mass_matrix(self, A: np.ndarray, a: np.ndarray, blocks=None) -> np.ndarray:
+        """Mass matrix (n_dof, n_dof) for the velocities w = [r_dot, omega, a_dot];
+        ``blocks``: those of :meth:`blocks` at a, if already at hand."""
         m = self.n_modes
         if self.grounded:
             return np.eye(m)
-        Mvw, J, Mwa, _ = self.blocks(a)
+        Mvw, J, Mwa, _ = self.blocks(a) if blocks is None else blocks
         M = np.zeros((6 + m, 6 + m))
         M[:3, :3] = self.inv.mass * np.eye(3)
         M[:3, 3:6] = A @ Mvw
@@ -115,12 +116,13 @@ class BodyModel:
         M[6:, 3:6] = Mwa.T
         return M
 
-    def inertia_forces(self, A: np.ndarray, a: np.ndarray, w: np.ndarray) -> np.ndarray:
+    def inertia_forces(self, A: np.ndarray, a: np.ndarray, w: np.ndarray,
+                       blocks=None) -> np.ndarray:
         """Quadratic velocity terms h (n_dof,) with M w_dot + h = generalized forces."""
         m = self.n_modes
         if self.grounded:
             return np.zeros(m)
-        Mvw, J, Mwa, dJ = self.blocks(a)
+        Mvw, J, Mwa, dJ = self.blocks(a) if blocks is None else blocks
         St = self.inv.translation_coupling
         rd, om, ad = w[:3], w[3:6], w[6:]
         vb = A.T @ rd
@@ -129,8 +131,8 @@ class BodyModel:
         Mwa_dot = (ad @ self._D).reshape(3, m)
         p_v_rot = Mvw @ om + St @ ad                     # dT/dvb without the m vb part
         p_w = Mvw.T @ vb + J @ om + Mwa @ ad
-        dT_da = (self._A @ np.outer(vb, om).ravel() + 0.5 * (dJ @ np.outer(om, om).ravel())
-                 + self._D @ np.outer(om, ad).ravel())
+        dT_da = (self._A @ (vb[:, None] * om).ravel() + dJ @ (0.5 * om[:, None] * om).ravel()
+                 + self._D @ (om[:, None] * ad).ravel())
         h = np.empty(6 + m)
         h[:3] = A @ (Mvw_dot @ om + cross(om, p_v_rot))
         h[3:6] = (-Mvw.T @ cross(om, vb) + Mvw_dot.T @ vb + J_dot @ om + Mwa_dot @ ad

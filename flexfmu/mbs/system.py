@@ -81,17 +81,13 @@ class System:
 
     def marker_states(self, q: Configuration, which=None):
         """MarkerState of each marker in ``which`` (default: the dynamic markers), None for
-        the others; sensors ask for ``range(len(self.markers))``."""
+        the others."""
         states = [None] * len(self.markers)
         for i in (self.dynamic_markers if which is None else which):
             b = self.markers[i].body
             states[i] = self._kinematics[i].state(q.r[b], q.A[b], q.a[b]) if b >= 0 else \
                 self._kinematics[i].state(None, None, None)
         return states
-
-    @property
-    def all_markers(self) -> range:
-        return range(len(self.markers))
 
     def marker_velocity_blocks(self, w: np.ndarray):
         """Velocity coordinates of each marker's body (empty on ground)."""
@@ -136,24 +132,31 @@ class System:
     # --- dynamics ---------------------------------------------------------------------
 
     def mass_matrix(self, q: Configuration) -> np.ndarray:
-        M = np.zeros((self.n, self.n))
-        for b, body in enumerate(self.bodies):
-            s = self.body_slice(b)
-            M[s, s] = body.mass_matrix(q.A[b], q.a[b])
-        return M
+        return self.mass_and_forces(q, None, 0.0, {})[0]
 
     def forces(self, q: Configuration, w: np.ndarray, t: float, inputs, states=None) -> np.ndarray:
         """Q - h: applied, gravity, elastic and damping forces minus inertia terms."""
-        states = self.marker_states(q) if states is None else states
-        f = np.zeros(self.n)
+        return self.mass_and_forces(q, w, t, inputs, states)[1]
+
+    def mass_and_forces(self, q: Configuration, w, t: float, inputs, states=None):
+        """M (n, n) and Q - h (n,) (None for w = None), each body's mass blocks formed once."""
+        M = np.zeros((self.n, self.n))
+        f = None if w is None else np.zeros(self.n)
         for b, body in enumerate(self.bodies):
             s = self.body_slice(b)
+            blocks = None if body.grounded else body.blocks(q.a[b])
+            M[s, s] = body.mass_matrix(q.A[b], q.a[b], blocks)
+            if w is None:
+                continue
             wb = w[s]
             fb = body.gravity_forces(q.r[b], q.A[b], q.a[b], self.gravity) - \
-                body.inertia_forces(q.A[b], q.a[b], wb)
+                body.inertia_forces(q.A[b], q.a[b], wb, blocks)
             if body.n_modes:
                 fb[-body.n_modes:] += body.elastic_forces(q.a[b], wb[-body.n_modes:])
             f[s] += fb
+        if w is None:
+            return M, None
+        states = self.marker_states(q) if states is None else states
 
         def add(marker_index, gen):
             body = self.markers[marker_index].body
@@ -163,7 +166,7 @@ class System:
         velocities = self.marker_velocity_blocks(w)
         for load in self.loads:
             load.apply(states, velocities, t, inputs, add)
-        return f
+        return M, f
 
     def rate_along(self, q: Configuration, w: np.ndarray, fn):
         """d/dt fn(q(t)) for q moving with velocities w: central differences on the group."""
@@ -174,8 +177,7 @@ class System:
         """w_dot and lambda of the index-1 form
         [[M, Phi_q^T], [Phi_q, 0]] [w_dot; lambda] = [Q - h; -J_dot w - Phi_tt]."""
         states = self.marker_states(q) if states is None else states
-        M = self.mass_matrix(q)
-        f = self.forces(q, w, t, inputs, states)
+        M, f = self.mass_and_forces(q, w, t, inputs, states)
         _, J = self.constraints(q, states, t, inputs)
         n, nc = self.n, J.shape[0]
         if nc == 0:

@@ -25,13 +25,25 @@ from ..scene.dynamics import COMPONENTS, GROUND, Attachment
 from .compile import find_lumps
 
 
+class MarkerStates:
+    """The marker states of one configuration, each computed on first use, once."""
+
+    def __init__(self, system: System, q):
+        self.system, self.q, self._known = system, q, {}
+
+    def __getitem__(self, i: int):
+        if i not in self._known:
+            self._known[i] = self.system.marker_states(self.q, [i])[i]
+        return self._known[i]
+
+
 class Sample:
-    """The state at one output instant, as sensors see it; accelerations and multipliers
-    are computed on first use, once."""
+    """The state at one output instant, as sensors see it; marker states, accelerations
+    and multipliers are computed on first use, once."""
 
     def __init__(self, system: System, q, w, t, inputs):
         self.system, self.q, self.w, self.t, self.inputs = system, q, w, t, inputs
-        self.states = system.marker_states(q, system.all_markers)
+        self.states = MarkerStates(system, q)
         self.velocities = system.marker_velocity_blocks(w)
         self._dynamics = None
 
@@ -105,7 +117,8 @@ class _Builder:
         return self.names.index(self.host.get(name, name))
 
     def marker(self, att: Attachment, frame=np.eye(3), field_name="") -> int:
-        """Index of a new marker at an attachment, with ``frame`` (global = body axes at t = 0)."""
+        """Index of the marker at an attachment, with ``frame`` (global = body axes at
+        t = 0); a marker equal to an existing one is that one."""
         at = np.asarray(att.at, float)
         if att.body == GROUND:
             self.markers.append(Marker(-1, at, frame))
@@ -122,6 +135,12 @@ class _Builder:
                 self.markers.append(Marker(b, body.coords[k], frame, node=k))
             else:
                 self.markers.append(Marker(b, at - self.positions[b], frame))
+        new = self.markers[-1]
+        for k, old in enumerate(self.markers[:-1]):
+            if (old.body, old.node) == (new.body, new.node) and np.array_equal(old.point, new.point) \
+                    and np.array_equal(old.frame, new.frame):
+                self.markers.pop()
+                return k
         return len(self.markers) - 1
 
 
