@@ -66,6 +66,13 @@ class MarkerKinematics:
             # d(c_i)/da = -skew(c0_i) Psi for the frame columns c_i = (I + skew(Psi a)) c0_i
             self.frame_rates = -np.matmul(skew_columns(self.frame), self.psi)   # (3, 3, m)
 
+    def position(self, r, A, a) -> np.ndarray:
+        """The global position p alone (3,) [m]."""
+        if self.body is None:
+            return self.point
+        u = self.point + self.phi @ a if self.on_node else self.point
+        return A @ u if self.body.grounded else r + A @ u
+
     def state(self, r, A, a) -> MarkerState:
         body = self.body
         if body is None:

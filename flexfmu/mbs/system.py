@@ -89,6 +89,12 @@ class System:
                 self._kinematics[i].state(None, None, None)
         return states
 
+    def marker_position(self, q: Configuration, i: int) -> np.ndarray:
+        """Global position (3,) [m] of marker i."""
+        b = self.markers[i].body
+        return self._kinematics[i].position(q.r[b], q.A[b], q.a[b]) if b >= 0 else \
+            self._kinematics[i].position(None, None, None)
+
     def marker_velocity_blocks(self, w: np.ndarray):
         """Velocity coordinates of each marker's body (empty on ground)."""
         return [w[self.body_slice(mk.body)] if mk.body >= 0 else np.zeros(0) for mk in self.markers]

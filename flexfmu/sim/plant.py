@@ -44,8 +44,15 @@ class Sample:
     def __init__(self, system: System, q, w, t, inputs):
         self.system, self.q, self.w, self.t, self.inputs = system, q, w, t, inputs
         self.states = MarkerStates(system, q)
+        self._positions = {}
         self.velocities = system.marker_velocity_blocks(w)
         self._dynamics = None
+
+    def position(self, i: int) -> np.ndarray:
+        """Global position of marker i, without its Jacobians."""
+        if i not in self._positions:
+            self._positions[i] = self.system.marker_position(self.q, i)
+        return self._positions[i]
 
     @property
     def dynamics(self):
@@ -205,7 +212,7 @@ def _sensor(spec, system: System, bld: _Builder, marker, joint_markers, undeform
     """Sensor function of a Sample; displacements are measured from ``undeformed``."""
     c = COMPONENTS.get(spec.component)
     if spec.kind == "position":
-        return lambda s: float(s.states[marker].p[c])
+        return lambda s: float(s.position(marker)[c])
     if spec.kind == "velocity":
         return lambda s: float((s.states[marker].Jp @ s.velocities[marker])[c])
     if spec.kind == "acceleration":
@@ -215,8 +222,8 @@ def _sensor(spec, system: System, bld: _Builder, marker, joint_markers, undeform
         if spec.frame == "body" and mk.node is not None:
             phi = system.bodies[mk.body].reduced.modes_t[mk.node][c]
             return lambda s: float(phi @ s.q.a[mk.body])
-        p0 = system.marker_states(undeformed, [marker])[marker].p[c]
-        return lambda s: float(s.states[marker].p[c] - p0)
+        p0 = system.marker_position(undeformed, marker)[c]
+        return lambda s: float(s.position(marker)[c] - p0)
     if spec.kind in ("joint_angle", "joint_rate"):
         i, j, kind = joint_markers[spec.joint]
         if kind is not JointKind.REVOLUTE:

@@ -23,12 +23,15 @@ class DeformationWatch:
         self.bodies = [(b, body) for b, body in enumerate(system.bodies) if body.n_modes]
         self.size = {b: float(np.linalg.norm(np.ptp(body.reduced.coords, axis=0)))
                      for b, body in self.bodies}
+        # max over nodes of |phi_k|: sum_k |a_k| bound_k bounds the deflection cheaply
+        self.bound = {b: np.linalg.norm(body.reduced.modes_t, axis=1).max(axis=0)
+                      for b, body in self.bodies}
         self.limit = limit
         self.warned: set[int] = set()
 
     def check(self, t: float, q) -> None:
         for b, body in self.bodies:
-            if b in self.warned:
+            if b in self.warned or np.abs(q.a[b]) @ self.bound[b] <= self.limit * self.size[b]:
                 continue
             deflection = float(np.linalg.norm(body.reduced.modes_t @ q.a[b], axis=1).max())
             if deflection > self.limit * self.size[b]:
