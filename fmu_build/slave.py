@@ -142,8 +142,8 @@ class FlexfmuSlave(Fmi2Slave):
             state["integrator"] = {
                 "t": s.t, "r": s.q.r.tolist(), "A": s.q.A.tolist(),
                 "a": [x.tolist() for x in s.q.a], "w": s.w.tolist(), "w_dot": s.w_dot.tolist(),
-                "acc": s.acc.tolist(), "lam": s.lam.tolist(), "h": self.integrator.h,
-                "inputs": dict(self.integrator.inputs)}
+                "acc": s.acc.tolist(), "lam": s.lam.tolist(), "state_inputs": dict(s.inputs),
+                "h": self.integrator.h, "inputs": dict(self.integrator.inputs)}
         return state
 
     def _set_fmu_state(self, state: dict) -> None:
@@ -154,7 +154,7 @@ class FlexfmuSlave(Fmi2Slave):
         q = Configuration(np.array(g["r"]), np.array(g["A"]), [np.array(x) for x in g["a"]])
         self.integrator.set_state(IntegratorState(
             g["t"], q, np.array(g["w"]), np.array(g["w_dot"]), np.array(g["acc"]),
-            np.array(g["lam"])))
+            np.array(g["lam"]), dict(g["state_inputs"])))
         self.integrator.h = g["h"]
         self.integrator.inputs = dict(g["inputs"])
 

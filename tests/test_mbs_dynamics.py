@@ -11,6 +11,7 @@ from flexfmu.mbs.joints import Joint, JointKind
 from flexfmu.mbs.markers import Marker
 from flexfmu.mbs.system import System
 from flexfmu.modal.reduced_body import Reduction, reduce
+from conftest import SCENARIOS
 
 G = np.array([0.0, -9.81, 0.0])
 I3 = np.eye(3)
@@ -127,3 +128,36 @@ def test_jacobian_reuse_gives_the_same_answer():
     b.advance_to(0.3)
     assert b.n_factorizations < a.n_factorizations / 5
     assert np.abs(a.state.q.r[1] - b.state.q.r[1]).max() < 1e-10
+
+
+def test_input_jump_is_the_change_of_the_index1_accelerations():
+    from flexfmu.scene import load_scene
+    from flexfmu.sim.plant import build_plant
+    plant = build_plant(load_scene(SCENARIOS / "pendulum_pid.toml"))
+    integ = GeneralizedAlpha(plant.system, plant.q0, plant.w0, inputs=plant.inputs)
+    integ.advance_to(0.05)
+    s = integ.state
+    before, after = {"motor_torque": 0.0}, {"motor_torque": 800.0}
+    d_w_dot, d_lam = plant.system.input_jump(s.q, s.w, s.t, before, after)
+    w0, l0 = plant.system.accelerations(s.q, s.w, s.t, before)
+    w1, l1 = plant.system.accelerations(s.q, s.w, s.t, after)
+    assert np.abs(d_w_dot - (w1 - w0)).max() < 1e-9 * np.abs(w1 - w0).max()
+    assert np.abs(d_lam - (l1 - l0)).max() < 1e-9 * np.abs(l1 - l0).max()
+
+
+def test_zero_order_hold_loop_stays_second_order():
+    """P3's PID changes the torque every 1 ms; the restart at each jump keeps the order
+    (without it the error fell only as h: 2.9e-4 m at h = 1 ms over 10 s)."""
+    from dataclasses import replace
+    from flexfmu.scene import load_scene
+    from flexfmu.sim.plant import build_plant
+    from flexfmu.sim.run import simulate
+    scene = load_scene(SCENARIOS / "pendulum_pid.toml")
+    scene = replace(scene, output=replace(scene.output, end_time=0.5))
+    plant = build_plant(scene)
+    runs = {h: simulate(replace(scene, solver=replace(scene.solver, step=h)), plant=plant)
+            for h in (1e-3, 5e-4, 1.25e-4)}
+    err = [np.abs(runs[h].values["tip_y"] - runs[1.25e-4].values["tip_y"]).max()
+           for h in (1e-3, 5e-4)]
+    assert err[0] < 5e-6                           # seen: 8.9e-7 m (2 s)
+    assert err[0] / err[1] == pytest.approx(4.0, abs=1.0)

@@ -16,6 +16,12 @@ Newton iterates on (dq, lambda) with the scaled iteration matrix
 the matrix stays well conditioned for small h. Its LU factors are reused over iterations
 and steps (a chord method) and renewed when convergence slows or h changes.
 
+A held input that changes between steps (a zero-order-hold controller) is a jump in the
+forcing: the method restarts there from consistent accelerations (w_dot from the index-1
+equations, a = w_dot), as it starts at t0. Without the restart the accelerations carried
+over are those of the old input, and the error of a PID loop sampled every few steps
+falls only as h.
+
 With a ``tolerance`` the step size is controlled by the local error estimate of Zienkiewicz
 & Xie (Earthquake Eng. Struct. Dyn. 20 (1991) 871-887) for Newmark-type methods,
 e = h^2 (beta - 1/6) (w_dot_{n+1} - w_dot_n), measured in the q increments.
@@ -23,7 +29,7 @@ e = h^2 (beta - 1/6) (w_dot_{n+1} - w_dot_n), measured in the q increments.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
@@ -42,10 +48,11 @@ class IntegratorState:
     w_dot: np.ndarray
     acc: np.ndarray          # pseudo-acceleration a_n
     lam: np.ndarray
+    inputs: dict = field(default_factory=dict)   # the held inputs w_dot and acc belong to
 
     def copy(self) -> "IntegratorState":
         return IntegratorState(self.t, self.q.copy(), self.w.copy(), self.w_dot.copy(),
-                               self.acc.copy(), self.lam.copy())
+                               self.acc.copy(), self.lam.copy(), dict(self.inputs))
 
 
 def coefficients(rho_inf: float):
@@ -100,7 +107,7 @@ class GeneralizedAlpha:
         self._lu = None                 # (factors, h) of the iteration matrix
         w_dot, lam = system.accelerations(q0, np.asarray(w0, float), t0, self.inputs)
         self.state = IntegratorState(t0, q0.copy(), np.asarray(w0, float).copy(), w_dot,
-                                     w_dot.copy(), lam)
+                                     w_dot.copy(), lam, dict(self.inputs))
 
     # --- public interface -------------------------------------------------------------
 
@@ -115,7 +122,13 @@ class GeneralizedAlpha:
         self.state = state.copy()
 
     def advance_to(self, t_end: float) -> None:
-        """Step until t_end; the last step is shortened to land on it."""
+        """Step until t_end; the last step is shortened to land on it. Held inputs that
+        changed since the last step restart the method with consistent accelerations."""
+        if self.inputs != self.state.inputs:     # a jump in the forcing (zero-order hold)
+            s = self.state
+            d_w_dot, d_lam = self.system.input_jump(s.q, s.w, s.t, s.inputs, self.inputs)
+            s.w_dot, s.acc, s.lam = s.w_dot + d_w_dot, s.acc + d_w_dot, s.lam + d_lam
+            s.inputs = dict(self.inputs)
         while self.state.t < t_end - 1e-12 * max(1.0, abs(t_end)):
             remaining = t_end - self.state.t
             if self.tolerance is None:
@@ -206,7 +219,7 @@ class GeneralizedAlpha:
         if self.tolerance is not None:
             e = h * h * abs(beta - 1.0 / 6.0) * (w_dot - s.w_dot)
             err = float(np.abs(e).max() / (self.tolerance * (1.0 + np.abs(h * dq).max())))
-        return IntegratorState(t1, sys_.retract(s.q, h * dq), w, w_dot, acc, lam), err
+        return IntegratorState(t1, sys_.retract(s.q, h * dq), w, w_dot, acc, lam, s.inputs), err
 
     def _factorize(self, M, J, h, bprime):
         gprime = self.gamma / (h * self.beta)

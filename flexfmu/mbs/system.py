@@ -162,7 +162,12 @@ class System:
             f[s] += fb
         if w is None:
             return M, None
+        return M, f + self.load_forces(q, w, t, inputs, states)
+
+    def load_forces(self, q: Configuration, w, t: float, inputs, states=None) -> np.ndarray:
+        """The applied loads' generalized forces Q_loads (n,)."""
         states = self.marker_states(q) if states is None else states
+        f = np.zeros(self.n)
 
         def add(marker_index, gen):
             body = self.markers[marker_index].body
@@ -172,7 +177,7 @@ class System:
         velocities = self.marker_velocity_blocks(w)
         for load in self.loads:
             load.apply(states, velocities, t, inputs, add)
-        return M, f
+        return f
 
     def rate_along(self, q: Configuration, w: np.ndarray, fn):
         """d/dt fn(q(t)) for q moving with velocities w: central differences on the group."""
@@ -190,14 +195,19 @@ class System:
             return np.linalg.solve(M, f), np.zeros(0)
         jdot = self.rate_along(q, w, lambda qq: self.constraints(qq, t=t, inputs=inputs)[1])
         jdot_w = jdot @ w + self.constraint_time_derivatives(t, inputs)[1]
-        K = np.zeros((n + nc, n + nc))
-        K[:n, :n], K[:n, n:], K[n:, :n] = M, J.T, J
-        try:
-            sol = np.linalg.solve(K, np.concatenate([f, -jdot_w]))
-        except np.linalg.LinAlgError:
-            raise SolverError(f"t = {t:.6g} s: singular [[M, J^T], [J, 0]]: redundant "
-                              "constraints or a body without mass") from None
-        return sol[:n], sol[n:]
+        return _solve_index1(M, J, f, -jdot_w, t)
+
+    def input_jump(self, q: Configuration, w: np.ndarray, t: float, before: dict, after: dict):
+        """Change (d w_dot, d lambda) of the accelerations when held inputs jump from
+        ``before`` to ``after`` at fixed q, w, t: the index-1 system with the change of the
+        load forces alone (M, Phi_q and J_dot w stay as they are)."""
+        states = self.marker_states(q)
+        dQ = self.load_forces(q, w, t, after, states) - self.load_forces(q, w, t, before, states)
+        M = self.mass_matrix(q)
+        _, J = self.constraints(q, states, t, after)
+        if J.shape[0] == 0:
+            return np.linalg.solve(M, dQ), np.zeros(0)
+        return _solve_index1(M, J, dQ, np.zeros(J.shape[0]), t)
 
     def energy(self, q: Configuration, w: np.ndarray) -> dict:
         """Kinetic, gravitational and elastic energy [J] (and spring energy)."""
@@ -210,3 +220,16 @@ class System:
         states = self.marker_states(q)
         ela += sum(l.energy(states) for l in self.loads if hasattr(l, "energy"))
         return {"kinetic": kin, "gravity": grav, "elastic": ela, "total": kin + grav + ela}
+
+
+def _solve_index1(M, J, f, g, t):
+    """[[M, J^T], [J, 0]] [x; y] = [f; g]."""
+    n, nc = M.shape[0], J.shape[0]
+    K = np.zeros((n + nc, n + nc))
+    K[:n, :n], K[:n, n:], K[n:, :n] = M, J.T, J
+    try:
+        sol = np.linalg.solve(K, np.concatenate([f, g]))
+    except np.linalg.LinAlgError:
+        raise SolverError(f"t = {t:.6g} s: singular [[M, J^T], [J, 0]]: redundant "
+                          "constraints or a body without mass") from None
+    return sol[:n], sol[n:]

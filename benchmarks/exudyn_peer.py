@@ -1,0 +1,158 @@
+"""A peer side by side: P1 and P3 in flexfmu and in Exudyn, in one run on one machine.
+
+Exudyn (``pip install -e '.[bench]'``) models the pendulum with planar ANCF cable elements
+(Euler-Bernoulli, no rotary inertia), the 50 kg tip as a point mass on the end node, the
+revolute joint as the root node's position held, and integrates with its generalized-alpha
+(rho_inf = 0.8, as the scene). P3's PID runs in a pre-step function every 1 ms (zero-order
+hold), as in flexfmu. Each tool's error is measured against its own converged run (finer
+step, and for Exudyn more elements), because the two models differ at the 1e-5 m level
+(rotary inertia, ANCF's geometrically exact strain against linear FFRF); that difference is
+reported too. Wall times are medians of 3.
+
+    python -m benchmarks.exudyn_peer [--out benchmarks/results]
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from flexfmu.scene import load_scene
+from flexfmu.sim.plant import build_plant
+from flexfmu.sim.run import simulate
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENES = ROOT / "scenarios"
+E, RHO, AREA, IZ, L, TIP = 207e9, 7700.0, 0.1 * 0.01, 0.01 * 0.1 ** 3 / 12, 2.0, 50.0
+PID = dict(reference=0.05, period=1e-3, kp=5000.0, ki=7000.0, kd=1300.0)
+TARGET = 5e-5                     # m: the accuracy at which the tools are compared
+
+
+def exudyn_pendulum(elements: int, h: float, end_time: float, pid: bool):
+    """(t, tip_x, tip_y) on a 1 ms grid from Exudyn's ANCF model of scene P."""
+    import exudyn as exu
+    from exudyn.itemInterface import (Cable2D, LoadTorqueVector, MarkerBodyRigid,
+                                      ObjectMassPoint2D, SensorNode)
+    from exudyn.beams import GenerateStraightLineANCFCable2D
+
+    sc = exu.SystemContainer()
+    mbs = sc.AddSystem()
+    cable = Cable2D(physicsMassPerLength=RHO * AREA, physicsBendingStiffness=E * IZ,
+                    physicsAxialStiffness=E * AREA)
+    nodes, objects = GenerateStraightLineANCFCable2D(
+        mbs=mbs, positionOfNode0=[0, 0, 0], positionOfNode1=[L, 0, 0],
+        numberOfElements=elements, cableTemplate=cable, massProportionalLoad=[0, -9.81, 0],
+        fixedConstraintsNode0=[1, 1, 0, 0])[:2]
+    tip = mbs.AddObject(ObjectMassPoint2D(physicsMass=TIP, nodeNumber=nodes[-1]))
+    mbs.AddLoad(_gravity_on(mbs, tip))
+    root = mbs.AddMarker(MarkerBodyRigid(bodyNumber=objects[0], localPosition=[0, 0, 0]))
+    motor = mbs.AddLoad(LoadTorqueVector(markerNumber=root, loadVector=[0, 0, 0]))
+    sensor = mbs.AddSensor(SensorNode(nodeNumber=nodes[-1], storeInternal=True,
+                                      outputVariableType=exu.OutputVariableType.Position))
+    if pid:
+        state = {"integral": 0.0, "previous": None, "next": 0.0}
+
+        def pre_step(mbs_, t):
+            if t >= state["next"] - 1e-12:               # the 1 ms zero-order hold
+                e = PID["reference"] - mbs_.GetNodeOutput(nodes[-1], exu.OutputVariableType.Position)[1]
+                state["integral"] += PID["period"] * e
+                d = 0.0 if state["previous"] is None else (e - state["previous"]) / PID["period"]
+                state["previous"] = e
+                tau = PID["kp"] * e + PID["ki"] * state["integral"] + PID["kd"] * d
+                mbs_.SetLoadParameter(motor, "loadVector", [0, 0, tau])
+                state["next"] += PID["period"]
+            return True
+        mbs.SetPreStepUserFunction(pre_step)
+    mbs.Assemble()
+    s = exu.SimulationSettings()
+    s.timeIntegration.numberOfSteps = int(round(end_time / h))
+    s.timeIntegration.endTime = end_time
+    s.timeIntegration.generalizedAlpha.spectralRadius = 0.8
+    s.timeIntegration.newton.useModifiedNewton = True
+    s.timeIntegration.verboseMode = 0
+    s.solutionSettings.writeSolutionToFile = False
+    s.solutionSettings.sensorsWritePeriod = 1e-3
+    s.timeIntegration.adaptiveStep = False
+    s.displayStatistics = False
+    s.linearSolverType = exu.LinearSolverType.EigenSparse
+    mbs.SolveDynamic(s, exu.DynamicSolverType.GeneralizedAlpha)
+    data = mbs.GetSensorStoredData(sensor)
+    return data[:, 0], data[:, 1], data[:, 2]
+
+
+def _gravity_on(mbs, mass_point):
+    """Gravity on the tip mass point (the cable's own is a mass-proportional load)."""
+    from exudyn.itemInterface import LoadMassProportional, MarkerBodyMass
+    marker = mbs.AddMarker(MarkerBodyMass(bodyNumber=mass_point))
+    return LoadMassProportional(markerNumber=marker, loadVector=[0, -9.81, 0])
+
+
+def flexfmu_pendulum(file: str, h: float, end_time: float):
+    scene = load_scene(SCENES / file)
+    scene = replace(scene, solver=replace(scene.solver, step=h),
+                    output=replace(scene.output, end_time=end_time))
+    r = simulate(scene, plant=build_plant(scene))
+    return r.t, r.values["tip_x"], r.values["tip_y"]
+
+
+def timed(fn, *args):
+    walls, out = [], None
+    for _ in range(3):
+        t0 = time.perf_counter()
+        out = fn(*args)
+        walls.append(time.perf_counter() - t0)
+    return float(np.median(walls)), out
+
+
+def deviation(a, b) -> float:
+    """Largest tip distance between two runs on their common 1 ms samples."""
+    n = min(a[0].size, b[0].size)
+    return float(np.hypot(a[1][:n] - b[1][:n], a[2][:n] - b[2][:n]).max())
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
+    args = p.parse_args(argv)
+    rows, notes = [], []
+    for case, file, end, pid in (("P1", "pendulum_free.toml", 3.0, False),
+                                 ("P3", "pendulum_pid.toml", 10.0, True)):
+        ref_flex = flexfmu_pendulum(file, 1.25e-4, end)
+        ref_exu = exudyn_pendulum(32, 2.5e-5, end, pid)
+        notes.append(f"{case}: converged flexfmu and Exudyn models differ by "
+                     f"{deviation(ref_flex, ref_exu):.3g} m")
+        for h in ((2e-3, 1e-3) if case == "P1" else (1e-3,)):
+            wall, run = timed(flexfmu_pendulum, file, h, end)
+            rows.append((case, "flexfmu", "FFRF, 10 CB modes, tip lumped", h, wall,
+                         deviation(run, ref_flex)))
+        for elements, h in ((8, 1e-4), (8, 2e-4), (16, 1e-4)):
+            wall, run = timed(exudyn_pendulum, elements, h, end, pid)
+            rows.append((case, "exudyn", f"ANCF Cable2D, {elements} elements", h, wall,
+                         deviation(run, ref_exu)))
+        for r in rows[-5:]:
+            print(f"{r[0]} {r[1]:8s} {r[2]:32s} h = {r[3]:g} s: {r[4]:.3f} s, error {r[5]:.3g} m")
+        ok = [r for r in rows if r[0] == case and r[5] <= TARGET]
+        best = {tool: min((r for r in ok if r[1] == tool), key=lambda r: r[4], default=None)
+                for tool in ("flexfmu", "exudyn")}
+        if all(best.values()):
+            notes.append(f"{case} at {TARGET:g} m: flexfmu {best['flexfmu'][4]:.3f} s "
+                         f"(h = {best['flexfmu'][3]:g} s), Exudyn {best['exudyn'][4]:.3f} s "
+                         f"({best['exudyn'][2]}, h = {best['exudyn'][3]:g} s): Exudyn / flexfmu "
+                         f"= {best['exudyn'][4] / best['flexfmu'][4]:.2f}")
+        print(notes[-1])
+    args.out.mkdir(parents=True, exist_ok=True)
+    with (args.out / "exudyn_peer.csv").open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["case", "tool", "model", "step_s", "wall_s", "max_tip_error_m"])
+        w.writerows(rows)
+    (args.out / "exudyn_peer.txt").write_text("\n".join(notes) + "\n")
+    print("\n".join(notes))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,235 @@
+"""Scaling: modal reduction time and peak memory against FE model size, and time per step
+against the number of retained modes and of bodies.
+
+- Reduction: the clamped plate of scene S (40 modes) and the simply supported beam of
+  scene B (10 modes), meshed ever finer up to about 200,000 DOF; each size in a fresh
+  process, whose peak resident memory is read from the kernel (ru_maxrss).
+- Time per step: P1 with 2 to 64 fixed-interface modes, and a chain of 1 to 16 flexible
+  links joined by revolute joints (4 modes each), generalized-alpha at h = 1 ms.
+
+The observed exponent is the least-squares slope in log-log.
+
+    python -m benchmarks.scaling [--out benchmarks/results] [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from flexfmu.modal.reduced_body import reduce  # noqa: E402
+from flexfmu.scene import load_scene  # noqa: E402
+from flexfmu.sim.plant import build_plant  # noqa: E402
+from flexfmu.sim.run import simulate  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENES = ROOT / "scenarios"
+PLATE_DIVISIONS = (20, 40, 80, 120, 160, 183)          # 6 (n + 1)^2 DOF: 2.6k .. 202k
+BEAM_ELEMENTS = (1000, 4000, 16000, 33400)              # 6 (n + 1) DOF: 6k .. 200k
+MODE_COUNTS = (2, 4, 8, 16, 32, 64)
+CHAIN_LINKS = (1, 2, 4, 8, 16)
+
+
+def slope(x, y) -> float:
+    return float(np.polyfit(np.log(x), np.log(y), 1)[0])
+
+
+# --- reduction ------------------------------------------------------------------------
+
+def mesh_variant(kind: str, n: int) -> str:
+    """Scenario text of the plate with n x n elements, or a clamped beam with n elements."""
+    if kind == "plate":
+        return (SCENES / "plate_gravity.toml").read_text().replace(
+            "elements = [30, 30]", f"elements = [{n}, {n}]")
+    return (SCENES / "beam_static.toml").read_text().replace("elements = 20", f"elements = {n}")
+
+
+def reduce_once(kind: str, n: int) -> dict:
+    """Build and reduce one mesh in this process; time and peak memory."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / f"{kind}.toml"
+        path.write_text(mesh_variant(kind, n))
+        t0 = time.perf_counter()
+        scene = load_scene(path)
+        spec = scene.flexible_bodies[0]
+        t1 = time.perf_counter()
+        body = reduce(spec.model, spec.reduction)
+        t2 = time.perf_counter()
+    return {"kind": kind, "n": n, "dof": int(spec.model.n_dof), "modes": body.n_modes,
+            "mesh_s": t1 - t0, "reduce_s": t2 - t1,
+            "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+
+
+def reduction_rows(kinds_sizes) -> list[dict]:
+    rows = []
+    for kind, n in kinds_sizes:
+        out = subprocess.run([sys.executable, "-m", "benchmarks.scaling", "--reduce-one", kind,
+                              str(n)], capture_output=True, text=True, cwd=ROOT, check=True)
+        rows.append(json.loads(out.stdout.strip().splitlines()[-1]))
+        r = rows[-1]
+        print(f"{kind} {r['dof']} DOF: reduce {r['reduce_s']:.2f} s, peak {r['peak_rss_mib']:.0f} MiB")
+    return rows
+
+
+# --- time per step --------------------------------------------------------------------
+
+def per_step_ms(scene, plant, end_time: float) -> float:
+    """Median of 3 runs of wall time per generalized-alpha step [ms]."""
+    scene = replace(scene, output=replace(scene.output, end_time=end_time, interval=1e-3),
+                    solver=replace(scene.solver, method="generalized_alpha", step=1e-3))
+    times = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        simulate(scene, plant=plant)
+        times.append(time.perf_counter() - t0)
+    return 1e3 * float(np.median(times)) / round(end_time / 1e-3)
+
+
+def chain_scene(links: int) -> str:
+    """A chain of ``links`` 1 m steel beams along +X, revolute joints about Z at the ends,
+    the first to ground; it falls from horizontal under gravity."""
+    parts = ['[scene]\nname = "chain"\ngravity = [0.0, -9.81, 0.0]\n',
+             "[materials.steel]\ndensity = 7700.0\nyoungs_modulus = 207e9\npoisson_ratio = 0.3\n"]
+    for k in range(links):
+        parts.append(f"""
+[bodies.link{k}]
+type = "flexible"
+[bodies.link{k}.fe]
+mesh = "beam"
+material = "steel"
+start = [{k}.0, 0.0, 0.0]
+end = [{k + 1}.0, 0.0, 0.0]
+elements = 10
+orientation = [0.0, 1.0, 0.0]
+section = {{ shape = "rectangle", height_y = 0.05, width_z = 0.01 }}
+[bodies.link{k}.modes]
+interface = ["start", "end"]
+count = 4
+
+[[joints]]
+name = "j{k}"
+type = "revolute"
+body_i = "{'ground' if k == 0 else f'link{k - 1}'}"
+body_j = "link{k}"
+at = [{k}.0, 0.0, 0.0]
+axis = [0.0, 0.0, 1.0]
+""")
+    parts.append(f"""
+[[sensors]]
+name = "end_y"
+type = "position"
+body = "link{links - 1}"
+at = [{links}.0, 0.0, 0.0]
+component = "y"
+
+[solver]
+step = 1e-3
+
+[output]
+end_time = 0.1
+""")
+    return "".join(parts)
+
+
+def step_rows() -> tuple[list, list]:
+    modes, chain = [], []
+    base = (SCENES / "pendulum_free.toml").read_text()
+    with tempfile.TemporaryDirectory() as tmp:
+        for count in MODE_COUNTS:
+            path = Path(tmp) / f"p1_{count}.toml"
+            path.write_text(base.replace("count = 4", f"count = {count}", 1))
+            scene = load_scene(path)
+            plant = build_plant(scene)
+            m = plant.system.bodies[0].n_modes
+            modes.append((m, per_step_ms(scene, plant, 0.3)))
+            print(f"P1 with {m} modes: {modes[-1][1]:.3f} ms per step")
+        for links in CHAIN_LINKS:
+            path = Path(tmp) / f"chain_{links}.toml"
+            path.write_text(chain_scene(links))
+            scene = load_scene(path)
+            plant = build_plant(scene)
+            chain.append((links, plant.system.n, per_step_ms(scene, plant, 0.1)))
+            print(f"chain of {links}: {plant.system.n} coordinates, {chain[-1][2]:.3f} ms per step")
+    return modes, chain
+
+
+# --- report ---------------------------------------------------------------------------
+
+def write(out: Path, reductions, modes, chain) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    with (out / "scaling_reduction.csv").open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(reductions[0]))
+        w.writeheader()
+        w.writerows(reductions)
+    with (out / "scaling_step.csv").open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["case", "size", "coordinates", "ms_per_step"])
+        w.writerows([("P1_modes", m, m + 6, t) for m, t in modes])
+        w.writerows([("chain_links", k, n, t) for k, n, t in chain])
+    lines = []
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+    for kind, marker in (("plate", "o-"), ("beam", "s-")):
+        rows = [r for r in reductions if r["kind"] == kind]
+        if len(rows) < 2:
+            continue
+        dof = [r["dof"] for r in rows]
+        t, mem = [r["reduce_s"] for r in rows], [r["peak_rss_mib"] for r in rows]
+        big = max(rows, key=lambda r: r["dof"])
+        lines.append(f"{kind} reduction ({big['modes']} modes): time ~ DOF^{slope(dof, t):.2f}, "
+                     f"{big['reduce_s']:.1f} s and {big['peak_rss_mib']:.0f} MiB peak at "
+                     f"{big['dof']} DOF")
+        axes[0].loglog(dof, t, marker, label=f"{kind}: slope {slope(dof, t):.2f}")
+        axes[1].loglog(dof, mem, marker, label=kind)
+    axes[0].set(xlabel="FE DOF", ylabel="reduction time [s]", title="modal reduction")
+    axes[1].set(xlabel="FE DOF", ylabel="peak resident memory [MiB]", title="memory")
+    m, t = zip(*modes)
+    k, n, tc = zip(*chain)
+    lines.append(f"P1 time per step ~ modes^{slope(m, t):.2f} ({t[0]:.3f} ms at {m[0]} modes, "
+                 f"{t[-1]:.3f} ms at {m[-1]})")
+    lines.append(f"chain time per step ~ links^{slope(k, tc):.2f} ({tc[0]:.3f} ms for 1 link, "
+                 f"{tc[-1]:.3f} ms for {k[-1]})")
+    axes[2].loglog(m, t, "o-", label=f"P1 vs modes: slope {slope(m, t):.2f}")
+    axes[2].loglog(k, tc, "s-", label=f"chain vs links: slope {slope(k, tc):.2f}")
+    axes[2].set(xlabel="modes, or links", ylabel="ms per step (h = 1 ms)", title="time per step")
+    for ax in axes:
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "scaling.png", dpi=120)
+    plt.close(fig)
+    (out / "scaling.txt").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
+    p.add_argument("--quick", action="store_true", help="small meshes only (a smoke run)")
+    p.add_argument("--reduce-one", nargs=2, metavar=("KIND", "N"), help=argparse.SUPPRESS)
+    args = p.parse_args(argv)
+    if args.reduce_one:
+        print(json.dumps(reduce_once(args.reduce_one[0], int(args.reduce_one[1]))))
+        return
+    plates = PLATE_DIVISIONS[:2] if args.quick else PLATE_DIVISIONS
+    beams = BEAM_ELEMENTS[:2] if args.quick else BEAM_ELEMENTS
+    reductions = reduction_rows([("plate", n) for n in plates] + [("beam", n) for n in beams])
+    modes, chain = step_rows()
+    write(args.out, reductions, modes, chain)
+
+
+if __name__ == "__main__":
+    main()

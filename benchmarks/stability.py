@@ -1,0 +1,171 @@
+"""Stability: the largest stable step on P1 with every mode retained, and the energy and
+constraint drift over 1000 s of undamped P1.
+
+- Largest stable step: generalized-alpha for several rho_inf over a step ladder (1 s of
+  swing each; stable = it finishes and the tip stays within 1 cm of its 2 m circle, as the
+  converged run does), with the pendulum's 120 Craig-Bampton modes (all of its FE DOFs but
+  the six rigid ones). The explicit DOP853 of the partitioned ODE path has no such step:
+  its mean accepted step is reported against the highest mode's period.
+- Drift: P1 without structural damping, rho_inf = 1 (no numerical dissipation) and 0.8, for
+  1000 s; total energy and the largest constraint residual sampled every 0.1 s.
+
+    python -m benchmarks.stability [--out benchmarks/results] [--duration 1000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from flexfmu.errors import SolverError  # noqa: E402
+from flexfmu.integrate.generalized_alpha import GeneralizedAlpha  # noqa: E402
+from flexfmu.integrate.partitioned import PartitionedODE  # noqa: E402
+from flexfmu.scene import load_scene  # noqa: E402
+from flexfmu.sim.plant import build_plant  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+P1 = ROOT / "scenarios" / "pendulum_free.toml"
+ALL_MODES = 114                  # fixed-interface modes: 126 DOF - 12 interface DOF
+RHO = (0.0, 0.5, 0.8, 1.0)
+STEPS = tuple(1e-4 * 2.0 ** k for k in range(11))        # 0.1 ms .. 102 ms
+
+
+def variant(tmp: Path, name: str, *edits) -> Path:
+    text = P1.read_text()
+    for old, new in edits:
+        assert old in text, old
+        text = text.replace(old, new)
+    path = tmp / name
+    path.write_text(text)
+    return path
+
+
+def tip_radius_error(plant, integ, t_end, every=0.01) -> float:
+    """Largest |tip radius - 2 m| over the run, sampled every ``every`` s."""
+    worst = 0.0
+    for t in np.arange(every, t_end + 1e-12, every):
+        integ.advance_to(t)
+        s = plant.measure(integ.state.q, integ.state.w, integ.inputs, t)
+        worst = max(worst, abs(np.hypot(s["tip_x"], s["tip_y"]) - 2.0))
+    return worst
+
+
+def largest_stable_steps(tmp: Path, rows: list, notes: list) -> None:
+    plant = build_plant(load_scene(variant(tmp, "all_modes.toml", ("count = 4", f"count = {ALL_MODES}"))))
+    f_max = plant.system.bodies[0].natural_frequencies_hz().max()
+    notes.append(f"P1 with {plant.system.bodies[0].n_modes} modes: highest natural frequency "
+                 f"{f_max:.4g} Hz (period {1 / f_max:.3g} s)")
+    for rho in RHO:
+        largest = None
+        for h in STEPS:
+            integ = GeneralizedAlpha(plant.system, plant.q0, plant.w0, step=h, rho_inf=rho,
+                                     inputs=plant.inputs)
+            try:
+                err = tip_radius_error(plant, integ, 1.0, every=max(0.01, h))
+                stable = bool(np.isfinite(err) and err < 0.01)
+            except SolverError:
+                err, stable = np.inf, False
+            rows.append(("generalized_alpha", rho, h, h * f_max, stable, err))
+            print(f"rho_inf {rho}: h = {h:.4g} s ({h * f_max:.3g} periods) "
+                  f"{'stable' if stable else 'UNSTABLE'} (radius error {err:.3g} m)")
+            if not stable:
+                break
+            largest = h
+        notes.append(f"generalized-alpha rho_inf = {rho}: stable up to h = {largest:.4g} s "
+                     f"= {largest * f_max:.3g} periods of the highest mode (largest tried "
+                     f"{STEPS[-1]:.4g} s)" if largest else f"rho_inf = {rho}: unstable at the "
+                     f"smallest step")
+    ode = PartitionedODE(plant.system, plant.q0, plant.w0, method="DOP853", rtol=1e-6,
+                         atol=1e-8, inputs=plant.inputs)
+    t0 = time.perf_counter()
+    ode.advance_to(0.02)
+    wall = time.perf_counter() - t0
+    mean_step = 0.02 / max(ode.solver.nfev / 12, 1)       # DOP853: 12 evaluations a step
+    rows.append(("DOP853", "", mean_step, mean_step * f_max, True, np.nan))
+    notes.append(f"DOP853 (explicit), rtol 1e-6: mean step {mean_step:.3g} s = "
+                 f"{mean_step * f_max:.2g} periods of the highest mode ({wall:.1f} s for 0.02 s)")
+
+
+def drift(tmp: Path, duration: float, rho: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Total energy [J] and largest constraint residual at every 0.1 s of undamped P1."""
+    path = variant(tmp, f"undamped_{rho}.toml", ("damping = { beta = 1e-3 }", "damping = { beta = 0.0 }"))
+    plant = build_plant(load_scene(path))
+    integ = GeneralizedAlpha(plant.system, plant.q0, plant.w0, step=5e-3, rho_inf=rho,
+                             inputs=plant.inputs)
+    t = np.round(np.arange(0.0, duration + 1e-9, 0.1), 10)
+    energy, residual = np.zeros(t.size), np.zeros(t.size)
+    for k, tk in enumerate(t):
+        integ.advance_to(tk)
+        s = integ.state
+        energy[k] = plant.system.energy(s.q, s.w)["total"]
+        phi, _ = plant.system.constraints(s.q, t=tk, inputs=integ.inputs)
+        residual[k] = np.abs(phi).max()
+    return t, energy, residual
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
+    p.add_argument("--duration", type=float, default=1000.0, help="drift run length [s]")
+    args = p.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    rows, notes = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        largest_stable_steps(tmp, rows, notes)
+        runs = {}
+        for rho in (1.0, 0.8):
+            t0 = time.perf_counter()
+            runs[rho] = drift(tmp, args.duration, rho)
+            t, e, res = runs[rho]
+            scale = abs(e[0]) if e[0] else 1.0
+            notes.append(f"undamped P1, h = 5 ms, rho_inf = {rho}, {args.duration:g} s "
+                         f"({time.perf_counter() - t0:.0f} s wall): energy change "
+                         f"{(e[-1] - e[0]):.3g} J, largest excursion {np.abs(e - e[0]).max():.3g} J "
+                         f"(initial potential {scale:.4g} J); largest constraint residual "
+                         f"{res.max():.2g}")
+            print(notes[-1])
+    with (args.out / "stability_steps.csv").open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["method", "rho_inf", "step_s", "periods_of_highest_mode", "stable",
+                    "tip_radius_error_m"])
+        w.writerows(rows)
+    with (args.out / "stability_drift.csv").open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["t_s"] + [f"{k}_rho{rho}" for rho in runs for k in ("energy_J", "residual")])
+        for k in range(runs[1.0][0].size):
+            w.writerow([runs[1.0][0][k]] + [x for rho in runs for x in (runs[rho][1][k], runs[rho][2][k])])
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+    for rho in RHO:
+        pts = [r for r in rows if r[0] == "generalized_alpha" and r[1] == rho]
+        axes[0].semilogx([r[2] for r in pts], [1.0 if r[4] else 0.0 for r in pts], "o-",
+                         label=f"rho_inf {rho}")
+    axes[0].set(xlabel="step h [s]", ylabel="stable (1) / not (0)",
+                title="P1, all 120 modes: stability")
+    for rho, (t, e, res) in runs.items():
+        axes[1].plot(t, e - e[0], label=f"rho_inf {rho}")
+        axes[2].semilogy(t, np.maximum(res, 1e-18), label=f"rho_inf {rho}")
+    axes[1].set(xlabel="t [s]", ylabel="E - E(0) [J]", title="undamped P1: energy")
+    axes[2].set(xlabel="t [s]", ylabel="max |Phi|", title="constraint residual")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(args.out / "stability.png", dpi=120)
+    plt.close(fig)
+    (args.out / "stability.txt").write_text("\n".join(notes) + "\n")
+    print("\n".join(notes))
+
+
+if __name__ == "__main__":
+    main()
