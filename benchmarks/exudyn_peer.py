@@ -3,7 +3,7 @@
 Exudyn (``pip install -e '.[bench]'``) models the pendulum with planar ANCF cable elements
 (Euler-Bernoulli, no rotary inertia), the 50 kg tip as a point mass on the end node, the
 revolute joint as the root node's position held, and integrates with its generalized-alpha
-(rho_inf = 0.8, as the scene). P3's PID runs in a pre-step function every 1 ms (zero-order
+(rho_inf = 0.8, as the scene; its default step reduction where Newton fails). P3's PID runs in a pre-step function every 1 ms (zero-order
 hold), as in flexfmu. Each tool's error is measured against its own converged run (finer
 step, and for Exudyn more elements), because the two models differ at the 1e-5 m level
 (rotary inertia, ANCF's geometrically exact strain against linear FFRF); that difference is
@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import csv
 import time
+import warnings
 from dataclasses import replace
 from pathlib import Path
 
@@ -48,7 +49,7 @@ def exudyn_pendulum(elements: int, h: float, end_time: float, pid: bool):
         mbs=mbs, positionOfNode0=[0, 0, 0], positionOfNode1=[L, 0, 0],
         numberOfElements=elements, cableTemplate=cable, massProportionalLoad=[0, -9.81, 0],
         fixedConstraintsNode0=[1, 1, 0, 0])[:2]
-    tip = mbs.AddObject(ObjectMassPoint2D(physicsMass=TIP, nodeNumber=nodes[-1]))
+    tip = mbs.AddObject(ObjectMassPoint2D(mass=TIP, nodeNumber=nodes[-1]))
     mbs.AddLoad(_gravity_on(mbs, tip))
     root = mbs.AddMarker(MarkerBodyRigid(bodyNumber=objects[0], localPosition=[0, 0, 0]))
     motor = mbs.AddLoad(LoadTorqueVector(markerNumber=root, loadVector=[0, 0, 0]))
@@ -75,14 +76,19 @@ def exudyn_pendulum(elements: int, h: float, end_time: float, pid: bool):
     s.timeIntegration.generalizedAlpha.spectralRadius = 0.8
     s.timeIntegration.newton.useModifiedNewton = True
     s.timeIntegration.verboseMode = 0
-    s.solutionSettings.writeSolutionToFile = False
-    s.solutionSettings.sensorsWritePeriod = 1e-3
-    s.timeIntegration.adaptiveStep = False
-    s.displayStatistics = False
-    s.linearSolverType = exu.LinearSolverType.EigenSparse
+    s.solution.file.write = False
+    s.solution.sensors.writePeriod = 1e-3
+    s.timeIntegration.adaptiveStep = True        # Exudyn's default: shorter steps where Newton fails
+    s.show.statistics = False
+    s.linearSolver.solverType = exu.LinearSolverType.EigenSparse
     mbs.SolveDynamic(s, exu.DynamicSolverType.GeneralizedAlpha)
     data = mbs.GetSensorStoredData(sensor)
     return data[:, 0], data[:, 1], data[:, 2]
+
+
+def exu_error():
+    import exudyn
+    return exudyn.SolverError
 
 
 def _gravity_on(mbs, mass_point):
@@ -119,6 +125,7 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
     args = p.parse_args(argv)
+    warnings.simplefilter("ignore", DeprecationWarning)   # Exudyn's renamed helpers
     rows, notes = [], []
     for case, file, end, pid in (("P1", "pendulum_free.toml", 3.0, False),
                                  ("P3", "pendulum_pid.toml", 10.0, True)):
@@ -131,10 +138,14 @@ def main(argv=None):
             rows.append((case, "flexfmu", "FFRF, 10 CB modes, tip lumped", h, wall,
                          deviation(run, ref_flex)))
         for elements, h in ((8, 1e-4), (8, 2e-4), (16, 1e-4)):
-            wall, run = timed(exudyn_pendulum, elements, h, end, pid)
-            rows.append((case, "exudyn", f"ANCF Cable2D, {elements} elements", h, wall,
-                         deviation(run, ref_exu)))
-        for r in rows[-5:]:
+            model = f"ANCF Cable2D, {elements} elements"
+            try:
+                wall, run = timed(exudyn_pendulum, elements, h, end, pid)
+            except exu_error() as exc:                 # reported, not hidden
+                rows.append((case, "exudyn", model + f" (failed: {exc})", h, np.nan, np.nan))
+                continue
+            rows.append((case, "exudyn", model, h, wall, deviation(run, ref_exu)))
+        for r in (r for r in rows if r[0] == case):
             print(f"{r[0]} {r[1]:8s} {r[2]:32s} h = {r[3]:g} s: {r[4]:.3f} s, error {r[5]:.3g} m")
         ok = [r for r in rows if r[0] == case and r[5] <= TARGET]
         best = {tool: min((r for r in ok if r[1] == tool), key=lambda r: r[4], default=None)

@@ -39,9 +39,15 @@ from flexfmu.sim.run import simulate  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT / "scenarios"
 PLATE_DIVISIONS = (20, 40, 80, 120, 160, 183)          # 6 (n + 1)^2 DOF: 2.6k .. 202k
-BEAM_ELEMENTS = (1000, 4000, 16000, 33400)              # 6 (n + 1) DOF: 6k .. 200k
+# 6 (n + 1) DOF. Past about 2000 elements the lowest frequency is lost to round-off: the
+# stiffness's condition number grows as n^4 (4000: 8e-4 error; 8000: no longer resolved)
+BEAM_ELEMENTS = (250, 500, 1000, 2000, 4000)
 MODE_COUNTS = (2, 4, 8, 16, 32, 64)
 CHAIN_LINKS = (1, 2, 4, 8, 16)
+_PLATE_D = 207e9 * 0.01 ** 3 / (12 * (1 - 0.3 ** 2))
+EXACT_FIRST_HZ = {      # clamped square plate (Leissa, lambda = 35.985); pinned beam (Euler-Bernoulli)
+    "plate": 35.985 * np.sqrt(_PLATE_D / (7700.0 * 0.01)) / (2 * np.pi),
+    "beam": (np.pi / 2.0) ** 2 * np.sqrt(207e9 * 0.1 * 0.01 ** 3 / 12 / (7700.0 * 1e-3)) / (2 * np.pi)}
 
 
 def slope(x, y) -> float:
@@ -71,6 +77,7 @@ def reduce_once(kind: str, n: int) -> dict:
         t2 = time.perf_counter()
     return {"kind": kind, "n": n, "dof": int(spec.model.n_dof), "modes": body.n_modes,
             "mesh_s": t1 - t0, "reduce_s": t2 - t1,
+            "first_frequency_error": body.frequencies_hz[0] / EXACT_FIRST_HZ[kind] - 1.0,
             "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
 
@@ -81,7 +88,8 @@ def reduction_rows(kinds_sizes) -> list[dict]:
                               str(n)], capture_output=True, text=True, cwd=ROOT, check=True)
         rows.append(json.loads(out.stdout.strip().splitlines()[-1]))
         r = rows[-1]
-        print(f"{kind} {r['dof']} DOF: reduce {r['reduce_s']:.2f} s, peak {r['peak_rss_mib']:.0f} MiB")
+        print(f"{kind} {r['dof']} DOF: reduce {r['reduce_s']:.2f} s, peak {r['peak_rss_mib']:.0f} "
+              f"MiB, first frequency error {r['first_frequency_error']:.2g}")
     return rows
 
 
@@ -189,9 +197,10 @@ def write(out: Path, reductions, modes, chain) -> None:
         dof = [r["dof"] for r in rows]
         t, mem = [r["reduce_s"] for r in rows], [r["peak_rss_mib"] for r in rows]
         big = max(rows, key=lambda r: r["dof"])
+        errors = ", ".join(f"{r['first_frequency_error']:.1e}" for r in rows)
         lines.append(f"{kind} reduction ({big['modes']} modes): time ~ DOF^{slope(dof, t):.2f}, "
                      f"{big['reduce_s']:.1f} s and {big['peak_rss_mib']:.0f} MiB peak at "
-                     f"{big['dof']} DOF")
+                     f"{big['dof']} DOF; first frequency error by size: {errors}")
         axes[0].loglog(dof, t, marker, label=f"{kind}: slope {slope(dof, t):.2f}")
         axes[1].loglog(dof, mem, marker, label=kind)
     axes[0].set(xlabel="FE DOF", ylabel="reduction time [s]", title="modal reduction")

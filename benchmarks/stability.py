@@ -6,8 +6,9 @@ constraint drift over 1000 s of undamped P1.
   converged run does), with the pendulum's 120 Craig-Bampton modes (all of its FE DOFs but
   the six rigid ones). The explicit DOP853 of the partitioned ODE path has no such step:
   its mean accepted step is reported against the highest mode's period.
-- Drift: P1 without structural damping, rho_inf = 1 (no numerical dissipation) and 0.8, for
-  1000 s; total energy and the largest constraint residual sampled every 0.1 s.
+- Drift: P1 without structural damping, rho_inf = 1 (no numerical dissipation) at 1 and
+  5 ms and 0.8 at 5 ms, for 1000 s; total energy and the largest constraint residual
+  sampled every 0.1 s (a run the integrator gives up on is reported with its time).
 
     python -m benchmarks.stability [--out benchmarks/results] [--duration 1000]
 """
@@ -88,7 +89,13 @@ def largest_stable_steps(tmp: Path, rows: list, notes: list) -> None:
     ode = PartitionedODE(plant.system, plant.q0, plant.w0, method="DOP853", rtol=1e-6,
                          atol=1e-8, inputs=plant.inputs)
     t0 = time.perf_counter()
-    ode.advance_to(0.02)
+    try:
+        ode.advance_to(0.02)
+    except SolverError as exc:
+        rows.append(("DOP853", "", np.nan, np.nan, False, np.nan))
+        notes.append(f"DOP853 (explicit), rtol 1e-6: failed at t = {ode.solver.t:.3g} s after "
+                     f"{ode.solver.nfev} evaluations ({exc})")
+        return
     wall = time.perf_counter() - t0
     mean_step = 0.02 / max(ode.solver.nfev / 12, 1)       # DOP853: 12 evaluations a step
     rows.append(("DOP853", "", mean_step, mean_step * f_max, True, np.nan))
@@ -96,21 +103,30 @@ def largest_stable_steps(tmp: Path, rows: list, notes: list) -> None:
                  f"{mean_step * f_max:.2g} periods of the highest mode ({wall:.1f} s for 0.02 s)")
 
 
-def drift(tmp: Path, duration: float, rho: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Total energy [J] and largest constraint residual at every 0.1 s of undamped P1."""
+def drift(tmp: Path, duration: float, rho: float, h: float):
+    """Total energy [J] and largest constraint residual every 0.1 s of undamped P1, up to
+    ``duration`` or the time the integrator gave up (returned with the reason)."""
     path = variant(tmp, f"undamped_{rho}.toml", ("damping = { beta = 1e-3 }", "damping = { beta = 0.0 }"))
     plant = build_plant(load_scene(path))
-    integ = GeneralizedAlpha(plant.system, plant.q0, plant.w0, step=5e-3, rho_inf=rho,
+    integ = GeneralizedAlpha(plant.system, plant.q0, plant.w0, step=h, rho_inf=rho,
                              inputs=plant.inputs)
     t = np.round(np.arange(0.0, duration + 1e-9, 0.1), 10)
-    energy, residual = np.zeros(t.size), np.zeros(t.size)
+    energy, residual = np.full(t.size, np.nan), np.full(t.size, np.nan)
+    failure = ""
     for k, tk in enumerate(t):
-        integ.advance_to(tk)
+        try:
+            integ.advance_to(tk)
+        except SolverError as exc:
+            failure = str(exc)
+            break
         s = integ.state
         energy[k] = plant.system.energy(s.q, s.w)["total"]
         phi, _ = plant.system.constraints(s.q, t=tk, inputs=integ.inputs)
         residual[k] = np.abs(phi).max()
-    return t, energy, residual
+    return t, energy, residual, failure
+
+
+DRIFT_RUNS = ((1.0, 1e-3), (1.0, 5e-3), (0.8, 5e-3))     # (rho_inf, h [s])
 
 
 def main(argv=None):
@@ -124,16 +140,17 @@ def main(argv=None):
         tmp = Path(tmp)
         largest_stable_steps(tmp, rows, notes)
         runs = {}
-        for rho in (1.0, 0.8):
+        for rho, h in DRIFT_RUNS:
             t0 = time.perf_counter()
-            runs[rho] = drift(tmp, args.duration, rho)
-            t, e, res = runs[rho]
-            scale = abs(e[0]) if e[0] else 1.0
-            notes.append(f"undamped P1, h = 5 ms, rho_inf = {rho}, {args.duration:g} s "
-                         f"({time.perf_counter() - t0:.0f} s wall): energy change "
-                         f"{(e[-1] - e[0]):.3g} J, largest excursion {np.abs(e - e[0]).max():.3g} J "
-                         f"(initial potential {scale:.4g} J); largest constraint residual "
-                         f"{res.max():.2g}")
+            runs[rho, h] = t, e, res, failure = drift(tmp, args.duration, rho, h)
+            ok = np.isfinite(e)
+            reached = t[ok][-1]
+            notes.append(f"undamped P1, rho_inf = {rho}, h = {h:g} s, {reached:g} of "
+                         f"{args.duration:g} s ({time.perf_counter() - t0:.0f} s wall): energy "
+                         f"change {e[ok][-1] - e[0]:.3g} J, largest excursion "
+                         f"{np.abs(e[ok] - e[0]).max():.3g} J (swing energy scale, m g L of tip "
+                         f"and beam: {50 * 9.81 * 2 + 15.4 * 9.81:.0f} J); largest constraint "
+                         f"residual {np.nanmax(res):.2g}" + (f"; stopped: {failure}" if failure else ""))
             print(notes[-1])
     with (args.out / "stability_steps.csv").open("w", newline="") as fh:
         w = csv.writer(fh)
@@ -142,9 +159,11 @@ def main(argv=None):
         w.writerows(rows)
     with (args.out / "stability_drift.csv").open("w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["t_s"] + [f"{k}_rho{rho}" for rho in runs for k in ("energy_J", "residual")])
-        for k in range(runs[1.0][0].size):
-            w.writerow([runs[1.0][0][k]] + [x for rho in runs for x in (runs[rho][1][k], runs[rho][2][k])])
+        w.writerow(["t_s"] + [f"{k}_rho{rho}_h{h:g}" for rho, h in runs
+                              for k in ("energy_J", "residual")])
+        t = next(iter(runs.values()))[0]
+        for k in range(t.size):
+            w.writerow([t[k]] + [x for run in runs.values() for x in (run[1][k], run[2][k])])
     fig, axes = plt.subplots(1, 3, figsize=(14, 4))
     for rho in RHO:
         pts = [r for r in rows if r[0] == "generalized_alpha" and r[1] == rho]
@@ -152,9 +171,9 @@ def main(argv=None):
                          label=f"rho_inf {rho}")
     axes[0].set(xlabel="step h [s]", ylabel="stable (1) / not (0)",
                 title="P1, all 120 modes: stability")
-    for rho, (t, e, res) in runs.items():
-        axes[1].plot(t, e - e[0], label=f"rho_inf {rho}")
-        axes[2].semilogy(t, np.maximum(res, 1e-18), label=f"rho_inf {rho}")
+    for (rho, h), (t, e, res, _) in runs.items():
+        axes[1].plot(t, e - e[0], label=f"rho_inf {rho}, h {h:g} s")
+        axes[2].semilogy(t, np.maximum(res, 1e-18), label=f"rho_inf {rho}, h {h:g} s")
     axes[1].set(xlabel="t [s]", ylabel="E - E(0) [J]", title="undamped P1: energy")
     axes[2].set(xlabel="t [s]", ylabel="max |Phi|", title="constraint residual")
     for ax in axes:

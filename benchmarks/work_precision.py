@@ -57,7 +57,7 @@ CASES = {
     "P1": Case("pendulum_free.toml", ("tip_x", "tip_y"), (4e-3, 2e-3, 1e-3, 5e-4), (1e-5, 1e-7, 1e-9)),
     "P2": Case("pendulum_torque.toml", ("tip_x", "tip_y"), (4e-3, 2e-3, 1e-3, 5e-4)),
     # the controller samples every 1 ms, so no step is longer
-    "P3": Case("pendulum_pid.toml", ("tip_y",), (1e-3, 5e-4, 2.5e-4)),
+    "P3": Case("pendulum_pid.toml", ("tip_y",), (1e-3, 5e-4)),
 }
 EXACT = {"B1": beam_centre_step, "B2": beam_centre_harmonic}
 

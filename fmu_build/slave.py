@@ -143,6 +143,7 @@ class FlexfmuSlave(Fmi2Slave):
                 "t": s.t, "r": s.q.r.tolist(), "A": s.q.A.tolist(),
                 "a": [x.tolist() for x in s.q.a], "w": s.w.tolist(), "w_dot": s.w_dot.tolist(),
                 "acc": s.acc.tolist(), "lam": s.lam.tolist(), "state_inputs": dict(s.inputs),
+                "newton_rate": s.newton_rate, "rate_age": s.rate_age,
                 "h": self.integrator.h, "inputs": dict(self.integrator.inputs)}
         return state
 
@@ -154,7 +155,7 @@ class FlexfmuSlave(Fmi2Slave):
         q = Configuration(np.array(g["r"]), np.array(g["A"]), [np.array(x) for x in g["a"]])
         self.integrator.set_state(IntegratorState(
             g["t"], q, np.array(g["w"]), np.array(g["w_dot"]), np.array(g["acc"]),
-            np.array(g["lam"]), dict(g["state_inputs"])))
+            np.array(g["lam"]), dict(g["state_inputs"]), g["newton_rate"], g["rate_age"]))
         self.integrator.h = g["h"]
         self.integrator.inputs = dict(g["inputs"])
 

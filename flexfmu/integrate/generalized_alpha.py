@@ -14,7 +14,10 @@ Newton iterates on (dq, lambda) with the scaled iteration matrix
 [[M + gamma'/beta' D + K/beta', Phi_q^T], [Phi_q, 0]] (beta' = (1 - alpha_m) /
 (h^2 beta (1 - alpha_f)), gamma' = gamma / (h beta)), the constraint rows scaled so that
 the matrix stays well conditioned for small h. Its LU factors are reused over iterations
-and steps (a chord method) and renewed when convergence slows or h changes.
+and steps (a chord method) and renewed when convergence slows or h changes. Newton stops
+when the increment, or the remaining error it predicts, rate / (1 - rate) |delta| with the
+contraction rate of this step or of one of the last ten (Hairer & Wanner, Solving ODEs II,
+sec. IV.8), is below ``newton_tol``: most steps then need one iteration.
 
 A held input that changes between steps (a zero-order-hold controller) is a jump in the
 forcing: the method restarts there from consistent accelerations (w_dot from the index-1
@@ -49,10 +52,13 @@ class IntegratorState:
     acc: np.ndarray          # pseudo-acceleration a_n
     lam: np.ndarray
     inputs: dict = field(default_factory=dict)   # the held inputs w_dot and acc belong to
+    newton_rate: float = float("nan")   # last measured Newton contraction |d_k| / |d_k-1|
+    rate_age: int = 0                   # steps since it was measured
 
     def copy(self) -> "IntegratorState":
         return IntegratorState(self.t, self.q.copy(), self.w.copy(), self.w_dot.copy(),
-                               self.acc.copy(), self.lam.copy(), dict(self.inputs))
+                               self.acc.copy(), self.lam.copy(), dict(self.inputs),
+                               self.newton_rate, self.rate_age)
 
 
 def coefficients(rho_inf: float):
@@ -84,6 +90,7 @@ class GeneralizedAlpha:
     """
 
     SLOW_CONTRACTION = 0.1      # |delta_k| / |delta_k-1| above which the LU is renewed
+    RATE_MAX_AGE = 10           # steps a contraction rate may be reused before it is measured again
     MIN_STEP = 1e-9             # s
 
     def __init__(self, system: System, q0: Configuration, w0: np.ndarray, *, t0: float = 0.0,
@@ -184,6 +191,11 @@ class GeneralizedAlpha:
         n = sys_.n
         scale = 1.0 + np.abs(h * dq).max()
         previous = None
+        # contraction rates predict the remaining error only with a matrix fresh each step
+        # (an aging one slows the iteration from one increment to the next)
+        use_rate = not self.reuse_across_steps
+        rate, age = (s.newton_rate, s.rate_age + 1) if use_rate and s.rate_age < self.RATE_MAX_AGE \
+            else (float("nan"), 0)
         if not self.reuse_across_steps:
             self._lu = None
         for it in range(self.max_iterations):
@@ -203,7 +215,12 @@ class GeneralizedAlpha:
             dq = dq + delta[:n] / h
             lam = lam + bprime * delta[n:]
             size = np.abs(delta[:n]).max()
-            if size <= self.newton_tol * scale:
+            if previous is not None and use_rate:
+                rate, age = size / previous, 0
+            # remaining error about rate / (1 - rate) |delta| (Hairer & Wanner, Solving ODEs
+            # II, sec. IV.8): with the last step's rate a first increment can already do
+            if size <= self.newton_tol * scale or \
+                    (rate < self.SLOW_CONTRACTION and rate / (1 - rate) * size <= self.newton_tol * scale):
                 break
             if previous is not None and size > self.SLOW_CONTRACTION * previous:
                 self._lu = None                    # stale iteration matrix: renew it
@@ -219,7 +236,8 @@ class GeneralizedAlpha:
         if self.tolerance is not None:
             e = h * h * abs(beta - 1.0 / 6.0) * (w_dot - s.w_dot)
             err = float(np.abs(e).max() / (self.tolerance * (1.0 + np.abs(h * dq).max())))
-        return IntegratorState(t1, sys_.retract(s.q, h * dq), w, w_dot, acc, lam, s.inputs), err
+        return IntegratorState(t1, sys_.retract(s.q, h * dq), w, w_dot, acc, lam, s.inputs,
+                               rate, age), err
 
     def _factorize(self, M, J, h, bprime):
         gprime = self.gamma / (h * self.beta)

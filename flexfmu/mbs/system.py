@@ -190,9 +190,8 @@ class System:
         states = self.marker_states(q) if states is None else states
         M, f = self.mass_and_forces(q, w, t, inputs, states)
         _, J = self.constraints(q, states, t, inputs)
-        n, nc = self.n, J.shape[0]
-        if nc == 0:
-            return np.linalg.solve(M, f), np.zeros(0)
+        if J.shape[0] == 0:
+            return _solve_index1(M, J, f, np.zeros(0), t)
         jdot = self.rate_along(q, w, lambda qq: self.constraints(qq, t=t, inputs=inputs)[1])
         jdot_w = jdot @ w + self.constraint_time_derivatives(t, inputs)[1]
         return _solve_index1(M, J, f, -jdot_w, t)
@@ -205,8 +204,6 @@ class System:
         dQ = self.load_forces(q, w, t, after, states) - self.load_forces(q, w, t, before, states)
         M = self.mass_matrix(q)
         _, J = self.constraints(q, states, t, after)
-        if J.shape[0] == 0:
-            return np.linalg.solve(M, dQ), np.zeros(0)
         return _solve_index1(M, J, dQ, np.zeros(J.shape[0]), t)
 
     def energy(self, q: Configuration, w: np.ndarray) -> dict:
@@ -223,7 +220,7 @@ class System:
 
 
 def _solve_index1(M, J, f, g, t):
-    """[[M, J^T], [J, 0]] [x; y] = [f; g]."""
+    """[[M, J^T], [J, 0]] [x; y] = [f; g] (M x = f without constraints)."""
     n, nc = M.shape[0], J.shape[0]
     K = np.zeros((n + nc, n + nc))
     K[:n, :n], K[:n, n:], K[n:, :n] = M, J.T, J

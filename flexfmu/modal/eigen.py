@@ -187,7 +187,10 @@ def lowest_modes(K, M, rigid, n_modes, max_frequency_hz, where: str):
                          where=where, field="omega^2", value=float(omega2[0]))
     if omega2.size and omega2[0] < MECHANISM_TOL * scale:
         raise InputError("zero-energy mode that is not a rigid-body motion: the model has a "
-                         "mechanism (unconnected node, missing stiffness, or a support missing)",
+                         "mechanism (unconnected node, missing stiffness, or a support missing), "
+                         "or its stiffness is too ill-conditioned for double precision to "
+                         "resolve the lowest mode (a beam's condition number grows as the "
+                         "fourth power of its element count)",
                          where=where, field="omega^2", value=float(omega2[0]))
     return omega2, shapes
 
