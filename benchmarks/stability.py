@@ -7,8 +7,10 @@ constraint drift over 1000 s of undamped P1.
   the six rigid ones). The explicit DOP853 of the partitioned ODE path has no such step:
   its mean accepted step is reported against the highest mode's period.
 - Drift: P1 without structural damping, rho_inf = 1 (no numerical dissipation) at 1 and
-  5 ms and 0.8 at 5 ms, for 1000 s; total energy and the largest constraint residual
-  sampled every 0.1 s (a run the integrator gives up on is reported with its time).
+  5 ms, 0.95 and 0.8 at 5 ms, for 1000 s; total energy and the largest constraint residual
+  sampled every 0.1 s (a run the integrator gives up on is reported with its time). On
+  the index-3 DAE the non-dissipative rho_inf = 1 (the trapezoidal rule) is not stable
+  (Cardona & Geradin, Comput. Struct. 33 (1989) 801-820); this shows after how long.
 
     python -m benchmarks.stability [--out benchmarks/results] [--duration 1000]
 """
@@ -39,6 +41,7 @@ P1 = ROOT / "scenarios" / "pendulum_free.toml"
 ALL_MODES = 114                  # fixed-interface modes: 126 DOF - 12 interface DOF
 RHO = (0.0, 0.5, 0.8, 1.0)
 STEPS = tuple(1e-4 * 2.0 ** k for k in range(11))        # 0.1 ms .. 102 ms
+DOP853_SPAN = 2e-4               # s: the explicit method needs tens of thousands of steps for it
 
 
 def variant(tmp: Path, name: str, *edits) -> Path:
@@ -90,17 +93,18 @@ def largest_stable_steps(tmp: Path, rows: list, notes: list) -> None:
                          atol=1e-8, inputs=plant.inputs)
     t0 = time.perf_counter()
     try:
-        ode.advance_to(0.02)
+        ode.advance_to(DOP853_SPAN)
     except SolverError as exc:
         rows.append(("DOP853", "", np.nan, np.nan, False, np.nan))
         notes.append(f"DOP853 (explicit), rtol 1e-6: failed at t = {ode.solver.t:.3g} s after "
                      f"{ode.solver.nfev} evaluations ({exc})")
         return
     wall = time.perf_counter() - t0
-    mean_step = 0.02 / max(ode.solver.nfev / 12, 1)       # DOP853: 12 evaluations a step
+    mean_step = DOP853_SPAN / max(ode.solver.nfev / 12, 1)   # DOP853: 12 evaluations a step
     rows.append(("DOP853", "", mean_step, mean_step * f_max, True, np.nan))
     notes.append(f"DOP853 (explicit), rtol 1e-6: mean step {mean_step:.3g} s = "
-                 f"{mean_step * f_max:.2g} periods of the highest mode ({wall:.1f} s for 0.02 s)")
+                 f"{mean_step * f_max:.2g} periods of the highest mode ({wall:.1f} s for "
+                 f"{DOP853_SPAN:g} s)")
 
 
 def drift(tmp: Path, duration: float, rho: float, h: float):
@@ -126,7 +130,7 @@ def drift(tmp: Path, duration: float, rho: float, h: float):
     return t, energy, residual, failure
 
 
-DRIFT_RUNS = ((1.0, 1e-3), (1.0, 5e-3), (0.8, 5e-3))     # (rho_inf, h [s])
+DRIFT_RUNS = ((1.0, 1e-3), (1.0, 5e-3), (0.95, 5e-3), (0.8, 5e-3))     # (rho_inf, h [s])
 
 
 def main(argv=None):

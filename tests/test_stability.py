@@ -65,3 +65,25 @@ def test_failed_run_keeps_its_samples(tmp_path, capsys):
     assert "samples up to the failure" in capsys.readouterr().err
     rows = list(csv.reader((tmp_path / "out" / "pendulum_torque.csv").open()))
     assert rows[0][0] == "t" and len(rows) >= 3
+
+
+def test_undamped_swing_keeps_its_energy_for_30_s(tmp_path):
+    """No structural damping, rho_inf = 0.8, h = 5 ms: the swing's energy stays (the
+    numerical dissipation acts on the stiff modes only) and the constraints hold. With
+    rho_inf = 1 this run breaks down after 8 to 15 s (benchmarks/stability.py)."""
+    from flexfmu.integrate.generalized_alpha import GeneralizedAlpha
+    path = variant(tmp_path, "pendulum_free.toml",
+                   ("damping = { beta = 1e-3 }", "damping = { beta = 0.0 }"))
+    plant = build_plant(load_scene(path))
+    integ = GeneralizedAlpha(plant.system, plant.q0, plant.w0, step=5e-3, rho_inf=0.8,
+                             inputs=plant.inputs)
+    e0 = plant.system.energy(plant.q0, plant.w0)["total"]
+    worst = 0.0
+    for t in range(1, 31):
+        integ.advance_to(float(t))
+        s = integ.state
+        worst = max(worst, abs(plant.system.energy(s.q, s.w)["total"] - e0))
+    phi, _ = plant.system.constraints(integ.state.q, t=30.0, inputs=plant.inputs)
+    scale = 50 * 9.81 * 2 + 15.4 * 9.81                   # J: m g L of tip and beam
+    assert worst < 1e-3 * scale                            # seen: 1000 s drift 0.17 J
+    assert np.abs(phi).max() < 1e-9

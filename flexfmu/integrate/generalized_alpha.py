@@ -20,10 +20,9 @@ contraction rate of this step or of one of the last ten (Hairer & Wanner, Solvin
 sec. IV.8), is below ``newton_tol``: most steps then need one iteration.
 
 A held input that changes between steps (a zero-order-hold controller) is a jump in the
-forcing: the method restarts there from consistent accelerations (w_dot from the index-1
-equations, a = w_dot), as it starts at t0. Without the restart the accelerations carried
-over are those of the old input, and the error of a PID loop sampled every few steps
-falls only as h.
+forcing: the change of the index-1 accelerations it causes (at the same q, w, t) is added
+to w_dot and to a. Without that the accelerations carried over belong to the old input,
+and the error of a PID loop sampled every few steps falls only as h.
 
 With a ``tolerance`` the step size is controlled by the local error estimate of Zienkiewicz
 & Xie (Earthquake Eng. Struct. Dyn. 20 (1991) 871-887) for Newmark-type methods,
@@ -90,7 +89,7 @@ class GeneralizedAlpha:
     """
 
     SLOW_CONTRACTION = 0.1      # |delta_k| / |delta_k-1| above which the LU is renewed
-    RATE_MAX_AGE = 10           # steps a contraction rate may be reused before it is measured again
+    RATE_MAX_AGE = 10           # steps a measured contraction rate is trusted for
     MIN_STEP = 1e-9             # s
 
     def __init__(self, system: System, q0: Configuration, w0: np.ndarray, *, t0: float = 0.0,
@@ -130,7 +129,7 @@ class GeneralizedAlpha:
 
     def advance_to(self, t_end: float) -> None:
         """Step until t_end; the last step is shortened to land on it. Held inputs that
-        changed since the last step restart the method with consistent accelerations."""
+        changed since the last step shift the accelerations by the jump they cause."""
         if self.inputs != self.state.inputs:     # a jump in the forcing (zero-order hold)
             s = self.state
             d_w_dot, d_lam = self.system.input_jump(s.q, s.w, s.t, s.inputs, self.inputs)
@@ -194,8 +193,8 @@ class GeneralizedAlpha:
         # contraction rates predict the remaining error only with a matrix fresh each step
         # (an aging one slows the iteration from one increment to the next)
         use_rate = not self.reuse_across_steps
-        rate, age = (s.newton_rate, s.rate_age + 1) if use_rate and s.rate_age < self.RATE_MAX_AGE \
-            else (float("nan"), 0)
+        trusted = use_rate and s.rate_age < self.RATE_MAX_AGE
+        rate, age = (s.newton_rate, s.rate_age + 1) if trusted else (float("nan"), 0)
         if not self.reuse_across_steps:
             self._lu = None
         for it in range(self.max_iterations):
@@ -219,8 +218,8 @@ class GeneralizedAlpha:
                 rate, age = size / previous, 0
             # remaining error about rate / (1 - rate) |delta| (Hairer & Wanner, Solving ODEs
             # II, sec. IV.8): with the last step's rate a first increment can already do
-            if size <= self.newton_tol * scale or \
-                    (rate < self.SLOW_CONTRACTION and rate / (1 - rate) * size <= self.newton_tol * scale):
+            tol = self.newton_tol * scale
+            if size <= tol or (rate < self.SLOW_CONTRACTION and rate / (1 - rate) * size <= tol):
                 break
             if previous is not None and size > self.SLOW_CONTRACTION * previous:
                 self._lu = None                    # stale iteration matrix: renew it

@@ -57,6 +57,9 @@ class ModalExact:
             raise InputError(f"exact modal integration does not apply: {reason}",
                              field="method", value="modal_exact")
         self.system = system
+        nb = len(system.bodies)
+        self._frames = (np.zeros((nb, 3)), np.tile(np.eye(3), (nb, 1, 1)))   # fixed to ground
+        self._slices = [system.body_slice(b) for b in range(nb)]
         self.inputs = dict(inputs or {})
         n = system.n
         K, D = np.zeros((n, n)), np.zeros((n, n))
@@ -112,7 +115,7 @@ class ModalExact:
 
     @property
     def state(self):
-        return _View(self.system, self._state, self.n)
+        return _View(self._frames, self._slices, self._state, self.n)
 
     def get_state(self) -> ExactState:
         return self._state.copy()
@@ -140,12 +143,10 @@ class ModalExact:
 
 
 class _View:
-    """q and w of an exact state, as sensors read them."""
+    """q and w of an exact state, as sensors read them; ``frames``: the fixed (r, A)."""
 
-    def __init__(self, system: System, state: ExactState, n: int):
+    def __init__(self, frames, slices, state: ExactState, n: int):
         self.t = state.t
         a = state.x[:n]
-        self.q = Configuration(np.zeros((len(system.bodies), 3)),
-                               np.tile(np.eye(3), (len(system.bodies), 1, 1)),
-                               [a[system.body_slice(b)] for b in range(len(system.bodies))])
+        self.q = Configuration(frames[0], frames[1], [a[s] for s in slices])
         self.w = state.x[n:2 * n]

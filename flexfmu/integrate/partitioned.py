@@ -166,7 +166,12 @@ class PartitionedODE:
     def _rhs(self, t, y):
         self.n_rhs += 1
         sys_ = self.system
-        x, q, w = self._full_state(y, t)
+        try:
+            x, q, w = self._full_state(y, t)
+        except SolverError:
+            # a trial stage the constraints cannot reach: NaN rejects the step (its error
+            # norm is not below 1), and scipy retries it shorter
+            return np.full(y.size, np.nan)
         w_dot, _ = sys_.accelerations(q, w, t, self.inputs)
         x_dot = np.linalg.solve(self._tangent(x), w)
         return np.concatenate([x_dot[self.ind], w_dot[self.ind]])
