@@ -21,7 +21,6 @@ import argparse
 import csv
 import tempfile
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import matplotlib
