@@ -10,9 +10,11 @@ import scipy.sparse as sp
 from flexfmu.integrate.generalized_alpha import GeneralizedAlpha
 from flexfmu.integrate.modal_exact import ModalExact
 from flexfmu.mbs.body import BodyModel
+from flexfmu.modal.invariants import inertia_invariants
 from flexfmu.modal.lumped import lump_point_mass
 from flexfmu.modal.reduced_body import Reduction, reduce
 from flexfmu.scene import load_scene
+from flexfmu.scene.dynamics import SensorSpec
 from flexfmu.sim.plant import build_plant
 from flexfmu.sim.run import make_integrator, simulate
 from conftest import SCENARIOS, scenario_variant
@@ -63,7 +65,6 @@ def test_lumped_body_with_every_mode_has_the_frequencies_of_the_fe_model_with_th
 
 
 def test_lumped_invariants_are_those_of_the_fe_model_with_the_mass(beam):
-    from flexfmu.modal.invariants import inertia_invariants
     tip = beam.n_nodes - 1
     body = reduce(beam, Reduction(interface=(0, tip), n_modes=4))
     lumped = lump_point_mass(body, tip, TIP_MASS, TIP_INERTIA)
@@ -106,7 +107,6 @@ def test_rigid_body_that_is_more_than_a_point_on_the_node_stays_welded(tmp_path,
 
 def test_weld_with_a_reaction_sensor_stays():
     scene = load_scene(SCENARIOS / "pendulum_free.toml")
-    from flexfmu.scene.dynamics import SensorSpec
     scene = replace(scene, sensors=scene.sensors + (
         SensorSpec("weld_force", "reaction", joint="tip_weld", component="y"),))
     plant = build_plant(scene)

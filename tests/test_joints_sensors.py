@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from flexfmu.errors import InputError
+from flexfmu.integrate.generalized_alpha import GeneralizedAlpha
 from flexfmu.integrate.static import static_equilibrium
 from flexfmu.scene import load_scene
 from flexfmu.sim.plant import build_plant
@@ -162,3 +163,18 @@ def test_modal_damping_ratio_decay(tmp_path):
     wd = w * np.sqrt(1 - zeta**2)
     exact = q_static * (1 - np.exp(-zeta * w * t) * (np.cos(wd * t) + zeta * w / wd * np.sin(wd * t)))
     assert np.abs(r.values["q1"] - exact).max() < 1e-3 * abs(q_static)
+
+
+@pytest.mark.parametrize("name", ["pendulum_free.toml", "beam_static.toml"])
+def test_marker_position_alone_is_the_position_of_the_full_state(name):
+    """Sensors read positions without Jacobians: the same numbers as the full marker state,
+    on a deformed floating body (the swinging pendulum) and on a grounded one."""
+    plant = build_plant(load_scene(SCENARIOS / name))
+    system = plant.system
+    integ = GeneralizedAlpha(system, plant.q0, plant.w0, step=1e-3, inputs=plant.inputs)
+    integ.advance_to(0.05)
+    q = integ.state.q
+    assert max(np.abs(a).max() for a in q.a if a.size) > 1e-7       # deformed
+    states = system.marker_states(q, range(len(system.markers)))
+    for i in range(len(system.markers)):
+        assert np.array_equal(system.marker_position(q, i), states[i].p), i

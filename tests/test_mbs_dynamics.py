@@ -1,5 +1,7 @@
 """Multibody dynamics: conservation, rigid limit, convergence order, constraints."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -11,6 +13,9 @@ from flexfmu.mbs.joints import Joint, JointKind
 from flexfmu.mbs.markers import Marker
 from flexfmu.mbs.system import System
 from flexfmu.modal.reduced_body import Reduction, reduce
+from flexfmu.scene import load_scene
+from flexfmu.sim.plant import build_plant
+from flexfmu.sim.run import simulate
 from conftest import SCENARIOS
 
 G = np.array([0.0, -9.81, 0.0])
@@ -131,8 +136,6 @@ def test_jacobian_reuse_gives_the_same_answer():
 
 
 def test_input_jump_is_the_change_of_the_index1_accelerations():
-    from flexfmu.scene import load_scene
-    from flexfmu.sim.plant import build_plant
     plant = build_plant(load_scene(SCENARIOS / "pendulum_pid.toml"))
     integ = GeneralizedAlpha(plant.system, plant.q0, plant.w0, inputs=plant.inputs)
     integ.advance_to(0.05)
@@ -148,10 +151,6 @@ def test_input_jump_is_the_change_of_the_index1_accelerations():
 def test_zero_order_hold_loop_stays_second_order():
     """P3's PID changes the torque every 1 ms; the restart at each jump keeps the order
     (without it the error fell only as h: 2.9e-4 m at h = 1 ms over 10 s)."""
-    from dataclasses import replace
-    from flexfmu.scene import load_scene
-    from flexfmu.sim.plant import build_plant
-    from flexfmu.sim.run import simulate
     scene = load_scene(SCENARIOS / "pendulum_pid.toml")
     scene = replace(scene, output=replace(scene.output, end_time=0.5))
     plant = build_plant(scene)

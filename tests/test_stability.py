@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from flexfmu.cli import main
+from flexfmu.integrate.generalized_alpha import GeneralizedAlpha
 from flexfmu.scene import load_scene
 from flexfmu.sim.plant import build_plant
 from flexfmu.sim.run import SimulationFailed, simulate
@@ -71,7 +72,6 @@ def test_undamped_swing_keeps_its_energy_for_30_s(tmp_path):
     """No structural damping, rho_inf = 0.8, h = 5 ms: the swing's energy stays (the
     numerical dissipation acts on the stiff modes only) and the constraints hold. With
     rho_inf = 1 this run breaks down after 8 to 15 s (benchmarks/stability.py)."""
-    from flexfmu.integrate.generalized_alpha import GeneralizedAlpha
     path = variant(tmp_path, "pendulum_free.toml",
                    ("damping = { beta = 1e-3 }", "damping = { beta = 0.0 }"))
     plant = build_plant(load_scene(path))
