@@ -160,3 +160,13 @@ def test_zero_order_hold_loop_stays_second_order():
            for h in (1e-3, 5e-4)]
     assert err[0] < 5e-6                           # seen: 8.9e-7 m (2 s)
     assert err[0] / err[1] == pytest.approx(4.0, abs=1.0)
+
+
+def test_sparse_iteration_matrix_gives_the_dense_answer():
+    system, q0 = flexible_pendulum(n_modes=2, elements=6)
+    dense = GeneralizedAlpha(system, q0, np.zeros(system.n), step=1e-3)
+    sparse = GeneralizedAlpha(system, q0, np.zeros(system.n), step=1e-3)
+    sparse.SPARSE_FROM = 1                       # this small system through SuperLU too
+    dense.advance_to(0.2)
+    sparse.advance_to(0.2)
+    assert np.abs(dense.state.q.r - sparse.state.q.r).max() < 1e-12

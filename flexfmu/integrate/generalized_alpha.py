@@ -14,10 +14,11 @@ Newton iterates on (dq, lambda) with the scaled iteration matrix
 [[M + gamma'/beta' D + K/beta', Phi_q^T], [Phi_q, 0]] (beta' = (1 - alpha_m) /
 (h^2 beta (1 - alpha_f)), gamma' = gamma / (h beta)), the constraint rows scaled so that
 the matrix stays well conditioned for small h. Its LU factors are reused over iterations
-and steps (a chord method) and renewed when convergence slows or h changes. Newton stops
-when the increment, or the remaining error it predicts, rate / (1 - rate) |delta| with the
-contraction rate of this step or of one of the last ten (Hairer & Wanner, Solving ODEs II,
-sec. IV.8), is below ``newton_tol``: most steps then need one iteration.
+and steps (a chord method) and renewed when convergence slows or h changes; from
+``SPARSE_FROM`` unknowns on it is factored sparse (SuperLU), below that dense (LAPACK).
+Newton stops when the increment, or the remaining error it predicts, rate / (1 - rate)
+|delta| with the contraction rate of this step or of one of the last ten (Hairer & Wanner,
+Solving ODEs II, sec. IV.8), is below ``newton_tol``: most steps then need one iteration.
 
 A held input that changes between steps (a zero-order-hold controller) is a jump in the
 forcing: the change of the index-1 accelerations it causes (at the same q, w, t) is added
@@ -33,8 +34,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from functools import partial
+
 import numpy as np
 import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 from ..errors import InputError, SolverError
 from ..mbs.system import Configuration, System
@@ -91,6 +96,7 @@ class GeneralizedAlpha:
     SLOW_CONTRACTION = 0.1      # |delta_k| / |delta_k-1| above which the LU is renewed
     RATE_MAX_AGE = 10           # steps a measured contraction rate is trusted for
     MIN_STEP = 1e-9             # s
+    SPARSE_FROM = 300           # unknowns from which the iteration matrix is factored sparse
 
     def __init__(self, system: System, q0: Configuration, w0: np.ndarray, *, t0: float = 0.0,
                  step: float = 1e-3, rho_inf: float = 0.8, newton_tol: float = 1e-10,
@@ -110,7 +116,7 @@ class GeneralizedAlpha:
         self.inputs = dict(inputs or {})
         self.n_steps = self.n_iterations = self.n_factorizations = self.n_rejected = 0
         self._stiffness, self._damping = self._modal_blocks()
-        self._lu = None                 # (factors, h) of the iteration matrix
+        self._lu = None                 # (solve, h) of the iteration matrix
         w_dot, lam = system.accelerations(q0, np.asarray(w0, float), t0, self.inputs)
         self.state = IntegratorState(t0, q0.copy(), np.asarray(w0, float).copy(), w_dot,
                                      w_dot.copy(), lam, dict(self.inputs))
@@ -208,8 +214,7 @@ class GeneralizedAlpha:
                 raise SolverError(f"t = {t1:.6g} s: non-finite residual in Newton iteration {it}")
             if self._lu is None or self._lu[1] != h:
                 self._factorize(M, J, h, bprime)
-            delta = sla.lu_solve(self._lu[0], -np.concatenate([res / bprime, phi]),
-                                 check_finite=False)
+            delta = self._lu[0](-np.concatenate([res / bprime, phi]))
             self.n_iterations += 1
             dq = dq + delta[:n] / h
             lam = lam + bprime * delta[n:]
@@ -245,11 +250,19 @@ class GeneralizedAlpha:
         K[:n, :n] = M + (gprime / bprime) * self._damping + self._stiffness / bprime
         K[:n, n:] = J.T
         K[n:, :n] = J
-        factors = sla.lu_factor(K, check_finite=False)
-        if np.any(np.diag(factors[0]) == 0):
-            raise SolverError(f"singular iteration matrix at h = {h:.3g} s (redundant or "
-                              "inconsistent constraints)")
-        self._lu = (factors, h)
+        singular = SolverError(f"singular iteration matrix at h = {h:.3g} s (redundant or "
+                               "inconsistent constraints)")
+        if K.shape[0] >= self.SPARSE_FROM:            # large and block-sparse: SuperLU
+            try:
+                solve = spla.splu(sp.csc_matrix(K)).solve
+            except RuntimeError:
+                raise singular from None
+        else:
+            factors = sla.lu_factor(K, check_finite=False)
+            if np.any(np.diag(factors[0]) == 0):
+                raise singular
+            solve = partial(sla.lu_solve, factors, check_finite=False)
+        self._lu = (solve, h)
         self.n_factorizations += 1
 
     def _modal_blocks(self):
