@@ -124,7 +124,7 @@ class ModalExact:
         self._state = state.copy()
 
     def _propagator(self, dt: float) -> np.ndarray:
-        key = round(dt, 15)
+        key = int(dt * 1e12 + 0.5)           # dt to the picosecond: steps equal up to round-off share one
         if key not in self._propagators:
             self._propagators[key] = sla.expm(self.A * dt)
         return self._propagators[key]

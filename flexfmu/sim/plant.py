@@ -45,8 +45,15 @@ class Sample:
         self.system, self.q, self.w, self.t, self.inputs = system, q, w, t, inputs
         self.states = MarkerStates(system, q)
         self._positions = {}
-        self.velocities = system.marker_velocity_blocks(w)
+        self._velocities = None
         self._dynamics = None
+
+    @property
+    def velocities(self) -> list:
+        """Velocity coordinates of each marker's body."""
+        if self._velocities is None:
+            self._velocities = self.system.marker_velocity_blocks(self.w)
+        return self._velocities
 
     def position(self, i: int) -> np.ndarray:
         """Global position of marker i, without its Jacobians."""

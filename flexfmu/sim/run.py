@@ -118,8 +118,9 @@ def simulate(scene: Scene, *, plant: Plant | None = None, progress: bool = False
             integ.inputs[ctrl.output] = pid.update(plant.sensors[ctrl.sensor](sample))
         if _on_grid(t, scene.output.interval):
             watch.check(t, s.q)
-            phi, _ = plant.system.constraints(s.q, sample.states, t, integ.inputs)
-            drift.append(float(np.abs(phi).max()) if phi.size else 0.0)
+            if plant.system.n_constraints:
+                phi, _ = plant.system.constraints(s.q, sample.states, t, integ.inputs)
+                drift.append(float(np.abs(phi).max()) if phi.size else 0.0)
             for name, fn in plant.sensors.items():
                 record[name].append(fn(sample))
             recorded_t.append(t)
