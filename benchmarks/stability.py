@@ -65,7 +65,7 @@ def tip_radius_error(plant, integ, t_end, every=0.01) -> float:
 
 def largest_stable_steps(tmp: Path, rows: list, notes: list) -> None:
     plant = build_plant(load_scene(variant(tmp, "all_modes.toml", ("count = 4", f"count = {ALL_MODES}"))))
-    f_max = plant.system.bodies[0].natural_frequencies_hz().max()
+    f_max = plant.system.bodies[0].natural_modes()[0].max()
     notes.append(f"P1 with {plant.system.bodies[0].n_modes} modes: highest natural frequency "
                  f"{f_max:.4g} Hz (period {1 / f_max:.3g} s)")
     for rho in RHO:

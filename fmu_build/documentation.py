@@ -8,7 +8,6 @@ import platform
 from importlib.metadata import version
 from pathlib import Path
 
-import numpy as np
 
 REQUIRED = ("numpy", "scipy", "pythonfmu")
 
@@ -33,8 +32,7 @@ def write_documentation(folder: Path, scene, plant, spec: dict, ident: str) -> P
     bodies = []
     for body in plant.system.bodies:
         if body.reduced is not None:
-            f = body.natural_frequencies_hz()
-            zeta = np.diag(body.damping) / (2 * np.sqrt(np.maximum(body.stiffness, 1e-300)))
+            f, zeta = body.natural_modes()
             bodies.append((body.name, f"flexible, {body.n_modes} modes"
                            + (", fixed to ground" if body.grounded else ", floating frame"),
                            ", ".join(f"{x:.2f}" for x in f),

@@ -56,7 +56,7 @@ def test_lumped_body_with_every_mode_has_the_frequencies_of_the_fe_model_with_th
     exact = np.sqrt(sla.eigh(model.stiffness.toarray(), model.mass.toarray(),
                              eigvals_only=True)[6:]) / (2 * np.pi)
     # free-floating: the frame's motion couples in through the lumped mass
-    assert np.allclose(BodyModel.flexible(lumped).natural_frequencies_hz(), exact, rtol=1e-8)
+    assert np.allclose(BodyModel.flexible(lumped).natural_modes()[0], exact, rtol=1e-8)
     # the new coordinates are orthonormal in the new mass and diagonalise K
     shapes = dof_shapes(beam, lumped)
     assert np.allclose(shapes.T @ model.mass @ shapes, np.eye(lumped.n_modes), atol=1e-9)
@@ -119,3 +119,11 @@ def test_auto_method_integrates_linear_structures_exactly():
     assert beam.scene.solver.method == pendulum.scene.solver.method == "auto"
     assert isinstance(make_integrator(beam), ModalExact)
     assert isinstance(make_integrator(pendulum), GeneralizedAlpha)
+
+
+def test_damping_ratios_of_the_lumped_body_are_those_of_beta_k():
+    """D = beta K stays stiffness-proportional on the free-floating body, so each natural
+    mode's ratio is beta omega / 2, whatever the lumping did to the modal basis."""
+    body = build_plant(load_scene(SCENARIOS / "pendulum_free.toml")).system.bodies[0]
+    f, zeta = body.natural_modes()
+    assert np.allclose(zeta, 1e-3 * 2 * np.pi * f / 2, rtol=1e-9)

@@ -35,7 +35,7 @@ def test_step_ten_times_the_highest_mode_period(tmp_path):
     scene = load_scene(SCENARIOS / "pendulum_free.toml")
     plant = build_plant(scene)
     fine = simulate(scene, plant=plant)                   # h = 1 ms
-    h = 10.0 / plant.system.bodies[0].natural_frequencies_hz().max()
+    h = 10.0 / plant.system.bodies[0].natural_modes()[0].max()
     errors = []
     for step in (h, h / 2):
         coarse = simulate(replace(scene, solver=replace(scene.solver, step=step),

@@ -140,18 +140,24 @@ class BodyModel:
         h[6:] = -St.T @ cross(om, vb) + Mwa_dot.T @ om - dT_da
         return h
 
-    def natural_frequencies_hz(self) -> np.ndarray:
+    def natural_modes(self):
         """Undamped natural frequencies [Hz] of the body on its own (free-floating, or on
-        its supports when grounded) at a = 0: the eigenvalues of (K, M) over all its
-        coordinates, rigid-body zeros left out. With modes M-orthogonal to the rigid
-        motions these are the modal frequencies; after lumping they are not."""
-        if self.grounded or not self.n_modes:
-            return np.sqrt(np.maximum(self.stiffness, 0.0)) / (2 * np.pi)
-        K = np.zeros((self.n_dof, self.n_dof))
-        K[6:, 6:] = np.diag(self.stiffness)
-        omega2 = sla.eigh(K, self.mass_matrix(np.eye(3), np.zeros(self.n_modes)),
-                          eigvals_only=True)[6:]
-        return np.sqrt(np.maximum(omega2, 0.0)) / (2 * np.pi)
+        its supports when grounded) at a = 0, rigid-body zeros left out, and their damping
+        ratios phi^T D phi / (2 omega) (exact for proportional damping such as beta K).
+        With modes M-orthogonal to the rigid motions these are the modal values; after
+        lumping they are not."""
+        m = self.n_modes
+        K, D = np.diag(self.stiffness), self.damping
+        if not (self.grounded or m == 0):
+            K, D = (np.zeros((self.n_dof, self.n_dof)) for _ in range(2))
+            K[6:, 6:], D[6:, 6:] = np.diag(self.stiffness), self.damping
+        if m == 0:
+            return np.zeros(0), np.zeros(0)
+        omega2, phi = sla.eigh(K, self.mass_matrix(np.eye(3), np.zeros(m)))
+        omega2, phi = omega2[-m:], phi[:, -m:]                 # the elastic ones
+        omega = np.sqrt(np.maximum(omega2, 0.0))
+        zeta = np.einsum("ik,ij,jk->k", phi, D, phi) / (2 * np.maximum(omega, 1e-300))
+        return omega / (2 * np.pi), zeta
 
     def kinetic_energy(self, A, a, w) -> float:
         return 0.5 * float(w @ self.mass_matrix(A, a) @ w)
