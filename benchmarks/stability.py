@@ -177,6 +177,7 @@ def main(argv=None):
     for (rho, h), (t, e, res, _) in runs.items():
         axes[1].plot(t, e - e[0], label=f"rho_inf {rho}, h {h:g} s")
         axes[2].semilogy(t, np.maximum(res, 1e-18), label=f"rho_inf {rho}, h {h:g} s")
+    axes[1].set_yscale("symlog", linthresh=1e-2)       # the 0.1 J drift beside the breakdowns
     axes[1].set(xlabel="t [s]", ylabel="E - E(0) [J]", title="undamped P1: energy")
     axes[2].set(xlabel="t [s]", ylabel="max |Phi|", title="constraint residual")
     for ax in axes:
