@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -29,28 +30,26 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+from conftest import scenario_variant  # noqa: E402
+
 from flexfmu.errors import SolverError  # noqa: E402
 from flexfmu.integrate.generalized_alpha import GeneralizedAlpha  # noqa: E402
 from flexfmu.integrate.partitioned import PartitionedODE  # noqa: E402
 from flexfmu.scene import load_scene  # noqa: E402
 from flexfmu.sim.plant import build_plant  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
-P1 = ROOT / "scenarios" / "pendulum_free.toml"
+P1 = "pendulum_free.toml"
 ALL_MODES = 114                  # fixed-interface modes: 126 DOF - 12 interface DOF
 RHO = (0.0, 0.5, 0.8, 1.0)
 STEPS = tuple(1e-4 * 2.0 ** k for k in range(11))        # 0.1 ms .. 102 ms
 DOP853_SPAN = 2e-4               # s: the explicit method needs tens of thousands of steps for it
 
 
-def variant(tmp: Path, name: str, *edits) -> Path:
-    text = P1.read_text()
-    for old, new in edits:
-        assert old in text, old
-        text = text.replace(old, new)
-    path = tmp / name
-    path.write_text(text)
-    return path
+def variant(tmp: Path, *edits) -> Path:
+    """P1's scenario file with text edits, in ``tmp``."""
+    return scenario_variant(tmp, P1, *edits)
 
 
 def tip_radius_error(plant, integ, t_end, every=0.01) -> float:
@@ -64,7 +63,7 @@ def tip_radius_error(plant, integ, t_end, every=0.01) -> float:
 
 
 def largest_stable_steps(tmp: Path, rows: list, notes: list) -> None:
-    plant = build_plant(load_scene(variant(tmp, "all_modes.toml", ("count = 4", f"count = {ALL_MODES}"))))
+    plant = build_plant(load_scene(variant(tmp, ("count = 4", f"count = {ALL_MODES}"))))
     f_max = plant.system.bodies[0].natural_modes()[0].max()
     notes.append(f"P1 with {plant.system.bodies[0].n_modes} modes: highest natural frequency "
                  f"{f_max:.4g} Hz (period {1 / f_max:.3g} s)")
@@ -109,7 +108,7 @@ def largest_stable_steps(tmp: Path, rows: list, notes: list) -> None:
 def drift(tmp: Path, duration: float, rho: float, h: float):
     """Total energy [J] and largest constraint residual every 0.1 s of undamped P1, up to
     ``duration`` or the time the integrator gave up (returned with the reason)."""
-    path = variant(tmp, f"undamped_{rho}.toml", ("damping = { beta = 1e-3 }", "damping = { beta = 0.0 }"))
+    path = variant(tmp, ("damping = { beta = 1e-3 }", "damping = { beta = 0.0 }"))
     plant = build_plant(load_scene(path))
     integ = GeneralizedAlpha(plant.system, plant.q0, plant.w0, step=h, rho_inf=rho,
                              inputs=plant.inputs)

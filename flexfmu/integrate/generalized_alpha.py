@@ -250,17 +250,17 @@ class GeneralizedAlpha:
         K[:n, :n] = M + (gprime / bprime) * self._damping + self._stiffness / bprime
         K[:n, n:] = J.T
         K[n:, :n] = J
-        singular = SolverError(f"singular iteration matrix at h = {h:.3g} s (redundant or "
-                               "inconsistent constraints)")
+        singular = f"singular iteration matrix at h = {h:.3g} s (redundant or inconsistent " \
+            "constraints)"
         if K.shape[0] >= self.SPARSE_FROM:            # large and block-sparse: SuperLU
             try:
                 solve = spla.splu(sp.csc_matrix(K)).solve
             except RuntimeError:
-                raise singular from None
+                raise SolverError(singular) from None
         else:
             factors = sla.lu_factor(K, check_finite=False)
             if np.any(np.diag(factors[0]) == 0):
-                raise singular
+                raise SolverError(singular)
             solve = partial(sla.lu_solve, factors, check_finite=False)
         self._lu = (solve, h)
         self.n_factorizations += 1

@@ -147,12 +147,12 @@ class BodyModel:
         With modes M-orthogonal to the rigid motions these are the modal values; after
         lumping they are not."""
         m = self.n_modes
-        K, D = np.diag(self.stiffness), self.damping
-        if not (self.grounded or m == 0):
-            K, D = (np.zeros((self.n_dof, self.n_dof)) for _ in range(2))
-            K[6:, 6:], D[6:, 6:] = np.diag(self.stiffness), self.damping
         if m == 0:
             return np.zeros(0), np.zeros(0)
+        K, D = np.diag(self.stiffness), self.damping
+        if not self.grounded:                       # the frame's six coordinates first
+            K, D = (np.zeros((self.n_dof, self.n_dof)) for _ in range(2))
+            K[6:, 6:], D[6:, 6:] = np.diag(self.stiffness), self.damping
         omega2, phi = sla.eigh(K, self.mass_matrix(np.eye(3), np.zeros(m)))
         omega2, phi = omega2[-m:], phi[:, -m:]                 # the elastic ones
         omega = np.sqrt(np.maximum(omega2, 0.0))

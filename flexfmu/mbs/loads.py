@@ -3,7 +3,8 @@
 Each adds its generalized force to Q through the marker Jacobians (virtual power):
 a force F at p contributes Jp^T F, a torque tau contributes Jr^T tau. All share
 ``apply(states, velocities, t, inputs, add)``: marker states, the velocity coordinates of
-each marker's body, time, inputs, and ``add(marker, generalized force)``.
+each marker's body, time, inputs, and ``add(marker, generalized force)``; and ``markers``,
+the marker indices they read.
 """
 
 from __future__ import annotations
@@ -23,6 +24,10 @@ class MarkerLoad:
     signal: object
     torque: bool = False
 
+    @property
+    def markers(self) -> tuple:
+        return (self.marker,)
+
     def apply(self, states, velocities, t, inputs, add):
         st = states[self.marker]
         jacobian = st.Jr if self.torque else st.Jp
@@ -37,6 +42,10 @@ class JointMotor:
     marker_i: int
     marker_j: int
     signal: object
+
+    @property
+    def markers(self) -> tuple:
+        return (self.marker_i, self.marker_j)
 
     def apply(self, states, velocities, t, inputs, add):
         si, sj = states[self.marker_i], states[self.marker_j]
@@ -55,6 +64,10 @@ class SpringDamper:
     stiffness: float
     damping: float
     length: float
+
+    @property
+    def markers(self) -> tuple:
+        return (self.marker_i, self.marker_j)
 
     def force(self, si, sj, vi, vj):
         d = sj.p - si.p

@@ -48,11 +48,11 @@ class MarkerState:
 class MarkerKinematics:
     """Marker kinematics on ``body`` (a BodyModel, or None for ground), with the constant
     parts (node shapes, and the frame columns crossed with the rotation shapes) computed
-    once."""
+    once. ``position`` and ``state`` read the marker's body from a Configuration."""
 
     def __init__(self, marker: Marker, body):
         self.point, self.frame = np.asarray(marker.point, float), marker.frame
-        self.body = body
+        self.body, self.index = body, marker.body
         if body is None:
             z = np.zeros((3, 0))
             self.ground = MarkerState(self.point, self.frame, z, np.zeros((3, 3, 0)), z)
@@ -66,27 +66,33 @@ class MarkerKinematics:
             # d(c_i)/da = -skew(c0_i) Psi for the frame columns c_i = (I + skew(Psi a)) c0_i
             self.frame_rates = -np.matmul(skew_columns(self.frame), self.psi)   # (3, 3, m)
 
-    def position(self, r, A, a) -> np.ndarray:
+    def _point(self, q):
+        """(r, A, u): the body frame and the marker point in body axes."""
+        b = self.index
+        u = self.point + self.phi @ q.a[b] if self.on_node else self.point
+        return q.r[b], q.A[b], u
+
+    def position(self, q) -> np.ndarray:
         """The global position p alone (3,) [m]."""
         if self.body is None:
             return self.point
-        u = self.point + self.phi @ a if self.on_node else self.point
+        r, A, u = self._point(q)
         return A @ u if self.body.grounded else r + A @ u
 
-    def state(self, r, A, a) -> MarkerState:
+    def state(self, q) -> MarkerState:
         body = self.body
         if body is None:
             return self.ground
         nb, o = body.n_dof, self.offset
+        r, A, u = self._point(q)
         Jp, Jr, Ju = np.zeros((3, nb)), np.zeros((3, nb)), np.zeros((3, 3, nb))
         if self.on_node:
-            u = self.point + self.phi @ a
-            C = self.frame + skew(self.psi @ a) @ self.frame
+            C = self.frame + skew(self.psi @ q.a[self.index]) @ self.frame
             Jp[:, o:] = A @ self.phi
             Jr[:, o:] = A @ self.psi
             Ju[:, :, o:] = np.matmul(A, self.frame_rates)
         else:
-            u, C = self.point, self.frame
+            C = self.frame
         if not body.grounded:
             Jp[:, :3] = np.eye(3)
             Jp[:, 3:6] = -A @ skew(u)

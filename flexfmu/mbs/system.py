@@ -48,8 +48,7 @@ class System:
         self._kinematics = [MarkerKinematics(mk, self.bodies[mk.body] if mk.body >= 0 else None)
                             for mk in self.markers]
         used = {i for jt in self.joints for i in (jt.marker_i, jt.marker_j)}
-        used |= {getattr(ld, k) for ld in self.loads for k in ("marker", "marker_i", "marker_j")
-                 if hasattr(ld, k)}
+        used |= {i for ld in self.loads for i in ld.markers}
         self.dynamic_markers = sorted(used)       # the markers the equations of motion use
 
     # --- configuration ----------------------------------------------------------------
@@ -84,16 +83,12 @@ class System:
         the others."""
         states = [None] * len(self.markers)
         for i in (self.dynamic_markers if which is None else which):
-            b = self.markers[i].body
-            states[i] = self._kinematics[i].state(q.r[b], q.A[b], q.a[b]) if b >= 0 else \
-                self._kinematics[i].state(None, None, None)
+            states[i] = self._kinematics[i].state(q)
         return states
 
     def marker_position(self, q: Configuration, i: int) -> np.ndarray:
         """Global position (3,) [m] of marker i."""
-        b = self.markers[i].body
-        return self._kinematics[i].position(q.r[b], q.A[b], q.a[b]) if b >= 0 else \
-            self._kinematics[i].position(None, None, None)
+        return self._kinematics[i].position(q)
 
     def marker_velocity_blocks(self, w: np.ndarray):
         """Velocity coordinates of each marker's body (empty on ground)."""

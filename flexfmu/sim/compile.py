@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import InputError
+from ..fe.selection import nearest_node
 from ..integrate.modal_exact import eligible
 from ..mbs.joints import JointKind
 from ..mbs.system import System
@@ -56,15 +58,16 @@ def _lump_of(scene: Scene, body: RigidBody, reduced: dict) -> Lump | None:
         return None
     weld = joints[0]
     host = weld.j.body if weld.i.body == body.name else weld.i.body
-    if host not in reduced or host == body.name:
+    if host not in reduced:
         return None
     red = reduced[host]
     tol = COINCIDENT * max(float(np.ptp(red.coords, axis=0).max()), 1e-12)
-    dist = np.linalg.norm(red.coords - np.asarray(body.position, float), axis=1)
-    node = int(np.argmin(dist))
+    try:
+        node = nearest_node(red.coords, red.node_ids, body.position, tol=tol)
+    except InputError:                       # the centre of mass is not on a node
+        return None
     attached = [weld.i.at] + [a.at for a in _attachments(scene) if a.body == body.name]
-    if dist[node] > tol or any(np.linalg.norm(np.subtract(at, red.coords[node])) > tol
-                               for at in attached):
+    if any(np.linalg.norm(np.subtract(at, red.coords[node])) > tol for at in attached):
         return None
     if any(s.joint == weld.name for s in scene.sensors) or \
             any(l.joint == weld.name for l in scene.loads):

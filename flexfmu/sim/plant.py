@@ -135,7 +135,7 @@ class _Builder:
         t = 0); a marker equal to an existing one is that one."""
         at = np.asarray(att.at, float)
         if att.body == GROUND:
-            self.markers.append(Marker(-1, at, frame))
+            new = Marker(-1, at, frame)
         else:
             b = self.index(att.body)
             name = self.names[b]
@@ -146,15 +146,14 @@ class _Builder:
                 except InputError as exc:
                     raise InputError(exc.reason, where=self.scene.file, field=field_name,
                                      value=list(att.at)) from None
-                self.markers.append(Marker(b, body.coords[k], frame, node=k))
+                new = Marker(b, body.coords[k], frame, node=k)
             else:
-                self.markers.append(Marker(b, at - self.positions[b], frame))
-        new = self.markers[-1]
-        for k, old in enumerate(self.markers[:-1]):
+                new = Marker(b, at - self.positions[b], frame)
+        for k, old in enumerate(self.markers):
             if (old.body, old.node) == (new.body, new.node) and np.array_equal(old.point, new.point) \
                     and np.array_equal(old.frame, new.frame):
-                self.markers.pop()
                 return k
+        self.markers.append(new)
         return len(self.markers) - 1
 
 
