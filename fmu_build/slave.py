@@ -84,7 +84,7 @@ class FlexfmuSlave(Fmi2Slave):
                        for name, file in self.interface["bodies"].items()}
             self.plant = build_plant(scene, reduced=reduced)
             self.integrator = GeneralizedAlpha(
-                self.plant.system, self.plant.q0, self.plant.w0,
+                self.plant.integrated, self.plant.q0, self.plant.v0,
                 step=self.values["solver_step"], rho_inf=self.values["solver_rho_inf"],
                 newton_tol=self.values["solver_newton_tol"], inputs=self._inputs())
         except FlexfmuError as exc:
@@ -129,7 +129,8 @@ class FlexfmuSlave(Fmi2Slave):
 
     def _update_outputs(self, t: float) -> None:
         s = self.integrator.state
-        measured = self.plant.measure(s.q, s.w, self.integrator.inputs, t)
+        w = self.plant.integrated.full_velocities(s.q, s.w)
+        measured = self.plant.measure(s.q, w, self.integrator.inputs, t)
         for v in self.interface["outputs"]:
             self.values[v["name"]] = measured[v["name"]]
 

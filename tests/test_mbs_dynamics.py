@@ -16,7 +16,7 @@ from flexfmu.modal.reduced_body import Reduction, reduce
 from flexfmu.scene import load_scene
 from flexfmu.sim.plant import build_plant
 from flexfmu.sim.run import simulate
-from conftest import SCENARIOS
+from conftest import SCENARIOS, scenario_variant
 
 G = np.array([0.0, -9.81, 0.0])
 I3 = np.eye(3)
@@ -170,3 +170,20 @@ def test_sparse_iteration_matrix_gives_the_dense_answer():
     dense.advance_to(0.2)
     sparse.advance_to(0.2)
     assert np.abs(dense.state.q.r - sparse.state.q.r).max() < 1e-12
+
+
+def test_the_two_frames_differ_at_second_order_in_the_deformation(tmp_path):
+    """Mean-axis modes and modes attached at the hinge span the same motions, so the two
+    pendulums agree to first order in the deformation; 10x stiffer (a tenth of the
+    deflection), their difference on 1 s of P2 shrinks by far more than 10 (second order)."""
+    def tip(E, frame):
+        interface = 'interface = ["start", "end"]'
+        path = scenario_variant(tmp_path, "pendulum_torque.toml",
+                                ("youngs_modulus = 207e9", f"youngs_modulus = {E}"),
+                                (interface, interface + ("\nframe = \"start\"" if frame else "")),
+                                ("end_time = 5.0", "end_time = 1.0"))
+        r = simulate(load_scene(path))
+        return np.column_stack([r.values["tip_x"], r.values["tip_y"]])
+    soft, stiff = (np.abs(tip(E, True) - tip(E, False)).max() for E in ("207e9", "2070e9"))
+    assert 1e-6 < soft < 1e-3
+    assert soft / stiff > 50

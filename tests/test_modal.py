@@ -6,6 +6,7 @@ import pytest
 from flexfmu.errors import InputError
 from flexfmu.fe import (BeamSection, PointMassGroup, build_model, fix, node_at,
                         rectangular_plate, solve_static, straight_beam)
+from flexfmu.mbs.body import BodyModel
 from flexfmu.modal import cache as cache_module
 from flexfmu.modal.cache import reduce_cached
 from flexfmu.modal.craig_bampton import craig_bampton
@@ -253,3 +254,27 @@ def test_no_dense_square_matrices_on_large_models(steel):
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     assert peak < 0.25 * 8 * plate.n_dof**2
+
+
+def test_frame_on_a_node_makes_the_modes_vanish_there_and_keeps_the_natural_frequencies(beam):
+    """The two frames span the same motions with the rigid ones: the free-floating
+    frequencies of the coupled (6 + m) problem agree, while every mode of the attached
+    frame is zero at its node."""
+    ends = (int(beam.node_set("start")[0]), int(beam.node_set("end")[0]))
+    mean_axis = reduce(beam, Reduction(interface=ends, n_modes=4))
+    attached = reduce(beam, Reduction(interface=ends, n_modes=4, frame=ends[0]))
+    assert attached.n_modes == mean_axis.n_modes == 10
+    assert not np.any(attached.modes_t[ends[0]]) and not np.any(attached.modes_r[ends[0]])
+    assert np.abs(mean_axis.modes_t[ends[0]]).max() > 0.1
+    f_mean, _ = BodyModel.flexible(mean_axis).natural_modes()
+    f_attached, _ = BodyModel.flexible(attached).natural_modes()
+    assert np.allclose(f_attached, f_mean, rtol=1e-9)
+    assert not np.allclose(attached.frequencies_hz, mean_axis.frequencies_hz, rtol=1e-3)
+
+
+def test_frame_must_be_a_node_of_the_interface_of_a_floating_body(beam):
+    ends = (int(beam.node_set("start")[0]), int(beam.node_set("end")[0]))
+    with pytest.raises(InputError, match="frame node must be one of the interface"):
+        reduce(beam, Reduction(interface=ends[1:], n_modes=4, frame=ends[0]))
+    with pytest.raises(InputError, match="no floating frame"):
+        reduce(fix(beam, [5]), Reduction(interface=ends, n_modes=4, frame=ends[0]))

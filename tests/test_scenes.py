@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from flexfmu.cli import main
+from flexfmu.errors import InputError
 from flexfmu.fe import node_at, solve_static
 from flexfmu.scene import load_scene
 from flexfmu.sim.plant import build_plant
@@ -127,3 +128,11 @@ def test_simulate_uses_the_solver_of_the_scene_it_is_given():
     fine = simulate(scene, plant=plant)
     coarse = simulate(replace(scene, solver=replace(scene.solver, step=1e-3)), plant=plant)
     assert np.abs(fine.values["uy_center"] - coarse.values["uy_center"]).max() > 1e-6
+
+
+def test_frame_outside_the_interface_is_named(tmp_path):
+    path = scenario_variant(tmp_path, "pendulum_free.toml",
+                            ('interface = ["start", "end"]',
+                             'interface = ["end"]\nframe = "start"'))
+    with pytest.raises(InputError, match="frame.*must name one node of the interface"):
+        load_scene(path)

@@ -11,8 +11,9 @@ updated on the group: A_{n+1} = A_n exp(h dq)). Per step, with dq the unknown in
     M(q) w_dot + h(q, w) - Q(q, w, t) + Phi_q^T lambda = 0,   Phi(q) = 0   at t_{n+1}.
 
 Newton iterates on (dq, lambda) with the scaled iteration matrix
-[[M + gamma'/beta' D + K/beta', Phi_q^T], [Phi_q, 0]] (beta' = (1 - alpha_m) /
-(h^2 beta (1 - alpha_f)), gamma' = gamma / (h beta)), the constraint rows scaled so that
+[[M + gamma'/beta' (D + C) + K/beta', Phi_q^T], [Phi_q, 0]] (beta' = (1 - alpha_m) /
+(h^2 beta (1 - alpha_f)), gamma' = gamma / (h beta); C the velocity dependence of the
+velocity-product forces where the system provides it), the constraint rows scaled so that
 the matrix stays well conditioned for small h. Its LU factors are reused over iterations
 and steps (a chord method) and renewed when convergence slows or h changes; from
 ``SPARSE_FROM`` unknowns on it is factored sparse (SuperLU), below that dense (LAPACK).
@@ -81,7 +82,8 @@ class GeneralizedAlpha:
 
     Parameters
     ----------
-    system : System
+    system : System, or its JointCoordinates (then w0 and the state's velocities are the
+        joint-coordinate ones)
     q0, w0 : consistent initial positions and velocities (see ``mbs.assembly``)
     step : float, time step h [s]; with a tolerance, the initial and largest step
     rho_inf : spectral radius at infinite frequency, 0 (most damping) .. 1 (none)
@@ -115,7 +117,7 @@ class GeneralizedAlpha:
         self.max_iterations = max_iterations
         self.inputs = dict(inputs or {})
         self.n_steps = self.n_iterations = self.n_factorizations = self.n_rejected = 0
-        self._stiffness, self._damping = self._modal_blocks()
+        self._stiffness, self._damping = system.modal_matrices()
         self._lu = None                 # (solve, h) of the iteration matrix
         w_dot, lam = system.accelerations(q0, np.asarray(w0, float), t0, self.inputs)
         self.state = IntegratorState(t0, q0.copy(), np.asarray(w0, float).copy(), w_dot,
@@ -213,7 +215,7 @@ class GeneralizedAlpha:
             if not (np.all(np.isfinite(res)) and np.all(np.isfinite(phi))):
                 raise SolverError(f"t = {t1:.6g} s: non-finite residual in Newton iteration {it}")
             if self._lu is None or self._lu[1] != h:
-                self._factorize(M, J, h, bprime)
+                self._factorize(M, J, h, bprime, sys_.convective_damping(q, w))
             delta = self._lu[0](-np.concatenate([res / bprime, phi]))
             self.n_iterations += 1
             dq = dq + delta[:n] / h
@@ -243,11 +245,12 @@ class GeneralizedAlpha:
         return IntegratorState(t1, sys_.retract(s.q, h * dq), w, w_dot, acc, lam, s.inputs,
                                rate, age), err
 
-    def _factorize(self, M, J, h, bprime):
+    def _factorize(self, M, J, h, bprime, convective=None):
         gprime = self.gamma / (h * self.beta)
         n, nc = self.system.n, J.shape[0]
+        damping = self._damping if convective is None else self._damping + convective
         K = np.zeros((n + nc, n + nc))
-        K[:n, :n] = M + (gprime / bprime) * self._damping + self._stiffness / bprime
+        K[:n, :n] = M + (gprime / bprime) * damping + self._stiffness / bprime
         K[:n, n:] = J.T
         K[n:, :n] = J
         singular = f"singular iteration matrix at h = {h:.3g} s (redundant or inconsistent " \
@@ -264,15 +267,3 @@ class GeneralizedAlpha:
             solve = partial(sla.lu_solve, factors, check_finite=False)
         self._lu = (solve, h)
         self.n_factorizations += 1
-
-    def _modal_blocks(self):
-        """Constant modal stiffness and damping placed on the system's modal rows."""
-        n = self.system.n
-        K, D = np.zeros((n, n)), np.zeros((n, n))
-        for b, body in enumerate(self.system.bodies):
-            m = body.n_modes
-            if m:
-                s = slice(self.system.offsets[b + 1] - m, self.system.offsets[b + 1])
-                K[s, s] = np.diag(body.stiffness)
-                D[s, s] = body.damping
-        return K, D

@@ -13,6 +13,17 @@ def equation_labels(system: System) -> list[str]:
     return [f"{j.name}.{eq}" for j in system.joints for eq in j.equations]
 
 
+def independent_rows(J: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    """Indices (sorted) of a maximal independent set of the rows of J: QR with column
+    pivoting of J^T."""
+    if J.shape[0] == 0:
+        return np.zeros(0, dtype=int)
+    _, R, piv = sla.qr(J.T, mode="economic", pivoting=True)
+    d = np.abs(np.diag(R))
+    rank = int(np.sum(d > tol * max(d.max(), 1.0)))
+    return np.sort(piv[:rank])
+
+
 def remove_redundant(system: System, q: Configuration, *, tol: float = 1e-9) -> list[str]:
     """Keep a maximal independent set of constraint equations (rank of Phi_q by QR with
     column pivoting of Phi_q^T); returns the labels of the removed equations."""
@@ -20,10 +31,7 @@ def remove_redundant(system: System, q: Configuration, *, tol: float = 1e-9) -> 
     _, J = system.constraints(q)
     if J.shape[0] == 0:
         return []
-    _, R, piv = sla.qr(J.T, mode="economic", pivoting=True)
-    d = np.abs(np.diag(R))
-    rank = int(np.sum(d > tol * max(d.max(), 1.0)))
-    keep = np.sort(piv[:rank])
+    keep = independent_rows(J, tol)
     labels = equation_labels(system)
     removed = [labels[i] for i in sorted(set(range(J.shape[0])) - set(keep.tolist()))]
     system.active_rows = keep

@@ -63,13 +63,14 @@ class System:
     def body_slice(self, b: int) -> slice:
         return slice(self.offsets[b], self.offsets[b + 1])
 
-    def retract(self, q: Configuration, dq: np.ndarray) -> Configuration:
-        """q composed with the increment dq (n,): r + dr, A exp(dtheta), a + da."""
+    def retract(self, q: Configuration, dq: np.ndarray, frames=None) -> Configuration:
+        """q composed with the increment dq (n,): r + dr, A exp(dtheta), a + da; the
+        frames of the bodies ``frames`` only (default: all), the modes of all."""
         out = q.copy()
         for b, body in enumerate(self.bodies):
             d = dq[self.body_slice(b)]
-            if body.grounded:
-                out.a[b] = q.a[b] + d
+            if body.grounded or (frames is not None and b not in frames):
+                out.a[b] = q.a[b] + d[-body.n_modes:] if body.n_modes else q.a[b]
                 continue
             out.r[b] = q.r[b] + d[:3]
             out.A[b] = q.A[b] @ expm_so3(d[3:6])
@@ -85,6 +86,15 @@ class System:
         for i in (self.dynamic_markers if which is None else which):
             states[i] = self._kinematics[i].state(q)
         return states
+
+    def full_velocities(self, q: Configuration, w: np.ndarray) -> np.ndarray:
+        """The velocities of all bodies from the integrated ones: w itself here (see
+        :class:`flexfmu.mbs.joint_coordinates.JointCoordinates`, which integrates fewer)."""
+        return w
+
+    def reduced_velocities(self, q: Configuration, w: np.ndarray) -> np.ndarray:
+        """The integrated velocities from those of all bodies: w itself here."""
+        return w
 
     def marker_position(self, q: Configuration, i: int) -> np.ndarray:
         """Global position (3,) [m] of marker i."""
@@ -200,6 +210,22 @@ class System:
         M = self.mass_matrix(q)
         _, J = self.constraints(q, states, t, after)
         return _solve_index1(M, J, dQ, np.zeros(J.shape[0]), t)
+
+    def convective_damping(self, q: Configuration, w: np.ndarray):
+        """The velocity dependence of the velocity-product forces for the iteration matrix:
+        None here (in absolute coordinates it is the gyroscopic part alone, left out)."""
+        return None
+
+    def modal_matrices(self):
+        """Constant modal stiffness K and damping D (n, n) on the modal rows."""
+        K, D = np.zeros((self.n, self.n)), np.zeros((self.n, self.n))
+        for b, body in enumerate(self.bodies):
+            m = body.n_modes
+            if m:
+                s = slice(self.offsets[b + 1] - m, self.offsets[b + 1])
+                K[s, s] = np.diag(body.stiffness)
+                D[s, s] = body.damping
+        return K, D
 
     def energy(self, q: Configuration, w: np.ndarray) -> dict:
         """Kinetic, gravitational and elastic energy [J] (and spring energy)."""

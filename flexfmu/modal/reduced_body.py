@@ -17,6 +17,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..fe.model import FEModel
+from ..fe.selection import fix
 from .craig_bampton import craig_bampton
 from .damping import Damping
 from .invariants import Invariants, inertia_invariants
@@ -34,16 +35,22 @@ class Reduction:
     n_modes : number of (fixed-interface) normal modes kept, or None
     max_frequency_hz : cut-off frequency of those modes [Hz], or None
     damping : modal damping
+    frame : an interface node index the body's reference frame is attached to (its DOFs
+        are held for the reduction, so that every mode vanishes there: clamped reference
+        conditions, Shabana, Dynamics of Multibody Systems, sec. 5.5), or None for modes
+        with their rigid-body content removed (a frame that follows the mean motion)
     """
 
     interface: tuple = ()
     n_modes: int | None = 10
     max_frequency_hz: float | None = None
     damping: Damping = field(default_factory=Damping)
+    frame: int | None = None
 
     def key(self) -> dict:
         return {"interface": [int(i) for i in self.interface], "n_modes": self.n_modes,
-                "max_frequency_hz": self.max_frequency_hz, "damping": asdict(self.damping)}
+                "max_frequency_hz": self.max_frequency_hz, "damping": asdict(self.damping),
+                "frame": self.frame}
 
 
 @dataclass(frozen=True, eq=False)
@@ -176,9 +183,22 @@ def stress_shapes(model: FEModel, shapes: np.ndarray) -> dict:
 
 
 def reduce(model: FEModel, reduction: Reduction = Reduction()) -> ReducedBody:
-    """Reduce ``model`` (under its supports) to an orthonormal Craig-Bampton body."""
-    modes = craig_bampton(model, np.asarray(reduction.interface, dtype=np.int64),
-                          reduction.n_modes, max_frequency_hz=reduction.max_frequency_hz)
+    """Reduce ``model`` (under its supports) to an orthonormal Craig-Bampton body; with a
+    frame node, the Craig-Bampton basis of the model held at that node. Both span the same
+    motions together with the rigid ones: they differ in where the frame sits."""
+    interface = np.asarray(reduction.interface, dtype=np.int64)
+    held = model
+    if reduction.frame is not None:
+        if reduction.frame not in reduction.interface:
+            raise InputError("the frame node must be one of the interface nodes",
+                             where=model.source, field="frame", value=reduction.frame)
+        if model.fixed.any():
+            raise InputError("a body on supports has no floating frame to attach",
+                             where=model.source, field="frame", value=reduction.frame)
+        held = fix(model, [reduction.frame])
+        interface = interface[interface != reduction.frame]
+    modes = craig_bampton(held, interface, reduction.n_modes,
+                          max_frequency_hz=reduction.max_frequency_hz)
     shapes = modes.shapes
     return ReducedBody(
         name=model.name, source_hash=source_hash(model, reduction), node_ids=model.node_ids,

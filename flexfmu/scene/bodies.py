@@ -169,14 +169,13 @@ def read_reduction(t: Table | None, model: FEModel) -> Reduction:
         return Reduction()
     interface = []
     for i, entry in enumerate(t.raw("interface", [])):
-        if isinstance(entry, str):
-            with located(t, f"interface[{i}]"):
-                interface.extend(model.node_set(entry).tolist())
-        elif isinstance(entry, list):
-            with located(t, f"interface[{i}]"):
-                interface.append(node_at(model, entry))
-        else:
-            raise t.error(f"interface[{i}]", "must be a node set name or a point [x, y, z]", entry)
+        interface.extend(_nodes_of(t, f"interface[{i}]", entry, model))
+    frame = None
+    if "frame" in t:
+        nodes = _nodes_of(t, "frame", t.raw("frame"), model)
+        if len(nodes) != 1 or nodes[0] not in interface:
+            raise t.error("frame", "must name one node of the interface", t.raw("frame"))
+        frame = nodes[0]
     damping = Damping()
     if "damping" in t:
         d = t.table("damping")
@@ -186,9 +185,20 @@ def read_reduction(t: Table | None, model: FEModel) -> Reduction:
     count = t.integer("count", 10 if "max_frequency_hz" not in t else None, minimum=1)
     reduction = Reduction(interface=tuple(dict.fromkeys(interface)), n_modes=count,
                           max_frequency_hz=t.number("max_frequency_hz", None, positive=True),
-                          damping=damping)
+                          damping=damping, frame=frame)
     t.done()
     return reduction
+
+
+def _nodes_of(t: Table, key: str, entry, model: FEModel) -> list[int]:
+    """Node indices of a node set name or a point [x, y, z]."""
+    if isinstance(entry, str):
+        with located(t, key):
+            return model.node_set(entry).tolist()
+    if isinstance(entry, list):
+        with located(t, key):
+            return [node_at(model, entry)]
+    raise t.error(key, "must be a node set name or a point [x, y, z]", entry)
 
 
 def read_body(t: Table, name: str, materials: dict, base: Path, *, with_fe: bool = True):

@@ -63,7 +63,9 @@ class SolverSpec:
     """``generalized_alpha`` (step, rho_inf, newton_tol), ``modal_exact`` (linear structures
     fixed to ground), a coordinate-partitioned ODE method of scipy (rtol, atol, max_step),
     or ``auto``: modal_exact where it applies, else generalized_alpha. ``shortcuts``: let
-    the compile step lump welded rigid bodies into flexible ones (``flexfmu.sim.compile``)."""
+    the compile step lump welded rigid bodies into flexible ones and use joint coordinates
+    (``flexfmu.sim.compile``); ``coordinates``: which tree joints get joint coordinates
+    (``auto``: where that is cheaper, ``joint``: all that can, ``absolute``: none)."""
     method: str = "auto"
     step: float = 1e-3
     rho_inf: float = 0.8
@@ -75,6 +77,7 @@ class SolverSpec:
     tolerance: float | None = None         # generalized-alpha error control; None: fixed step
     reuse_jacobian: bool = False
     shortcuts: bool = True
+    coordinates: str = "auto"
 
 
 @dataclass(frozen=True)
@@ -203,7 +206,8 @@ def read_solver(t: Table | None) -> SolverSpec:
                       t.number("rtol", 1e-8, positive=True), t.number("atol", 1e-10, positive=True),
                       t.number("max_step", None, positive=True),
                       t.number("tolerance", None, positive=True),
-                      t.boolean("reuse_jacobian", False), t.boolean("shortcuts", True))
+                      t.boolean("reuse_jacobian", False), t.boolean("shortcuts", True),
+                      t.string("coordinates", "auto", choices=("auto", "joint", "absolute")))
     if spec.rho_inf > 1:
         raise t.error("rho_inf", "must lie in [0, 1]", spec.rho_inf)
     t.done()

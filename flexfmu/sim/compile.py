@@ -4,11 +4,19 @@
   and nothing attached to it anywhere else, becomes a point mass of that body
   (:func:`flexfmu.modal.lumped.lump_point_mass`): six coordinates and six constraint
   equations fewer, and a better modal basis for the flexible body.
+- Tree joints whose markers move with their bodies' frames alone run in joint
+  coordinates (:mod:`flexfmu.mbs.joint_coordinates`): no constraint equations and no
+  multipliers for them. ``coordinates = "auto"`` takes those whose velocity map is
+  constant (joints to ground at the child's frame origin), the case where they cost less
+  per step than the constraints they replace; elsewhere the per-step work of the
+  recursive kinematics exceeds what the smaller system saves (0.65 to 0.98 of the
+  speed on chains of 1 to 32 rigid links, benchmarks/joint_coordinates.py), so
+  ``"joint"`` asks for all of them.
 - ``method = "auto"`` integrates linear structures fixed to ground exactly
   (:mod:`flexfmu.integrate.modal_exact`) and everything else by generalized-alpha.
 
-``[solver] shortcuts = false`` turns the first off, so that the general DAE path runs on
-the same scene (the tests compare the two).
+``[solver] shortcuts = false`` turns the first two off, so that the general DAE path runs
+on the same scene (the tests compare the two).
 """
 
 from __future__ import annotations
@@ -20,6 +28,7 @@ import numpy as np
 from ..errors import InputError
 from ..fe.selection import nearest_node
 from ..integrate.modal_exact import eligible
+from ..mbs.joint_coordinates import tree_joints
 from ..mbs.joints import JointKind
 from ..mbs.system import System
 from ..scene import RigidBody, Scene
@@ -79,6 +88,17 @@ def _attachments(scene: Scene):
     for load in scene.loads:
         yield from (a for a in (load.where, load.other) if a is not None)
     yield from (s.where for s in scene.sensors if s.where is not None)
+
+
+def choose_tree(system: System, coordinates: str) -> list:
+    """The tree joints to put in joint coordinates for ``coordinates`` (see above)."""
+    if coordinates == "absolute":
+        return []
+    tree = tree_joints(system)
+    if coordinates == "auto":
+        tree = [(joint, parent, child) for joint, parent, child in tree
+                if system.markers[parent].body < 0 and not np.any(system.markers[child].point)]
+    return tree
 
 
 def choose_method(method: str, system: System) -> str:

@@ -13,6 +13,7 @@ from ..integrate.static import static_equilibrium
 from ..mbs import loads as L
 from ..mbs.assembly import assemble, remove_redundant
 from ..mbs.body import BodyModel
+from ..mbs.joint_coordinates import JointCoordinates
 from ..mbs.joints import Joint, JointKind, revolute_angle
 from ..mbs.markers import Marker
 from ..mbs.rotations import frame_from_axis
@@ -22,7 +23,7 @@ from ..modal.eigen import rigid_body_modes
 from ..modal.lumped import lump_point_mass
 from ..scene import FlexibleBody, Scene
 from ..scene.dynamics import COMPONENTS, GROUND, Attachment
-from .compile import find_lumps
+from .compile import choose_tree, find_lumps
 
 
 class MarkerStates:
@@ -83,6 +84,17 @@ class Plant:
     removed_constraints: list = field(default_factory=list)
     shortcuts: tuple = ()              # what the compile step changed, in words
     scene_bodies: dict = field(default_factory=dict)   # name -> ReducedBody, before compiling
+    integrated: object = None          # what generalized-alpha integrates: the system, or
+                                       # its JointCoordinates (None: the system)
+
+    def __post_init__(self):
+        if self.integrated is None:
+            self.integrated = self.system
+
+    @property
+    def v0(self) -> np.ndarray:
+        """The initial velocities in the integrated coordinates."""
+        return self.integrated.reduced_velocities(self.q0, self.w0)
 
     def sample(self, q, w, inputs, t: float = 0.0) -> Sample:
         return Sample(self.system, q, w, t, inputs)
@@ -210,8 +222,13 @@ def build_plant(scene: Scene, *, cache_dir=None, reduced: dict | None = None) ->
         q0, _ = static_equilibrium(system, q0, inputs=scene.inputs)
     sensors = {s.name: _sensor(s, system, bld, sensor_markers.get(s.name), joint_markers,
                                undeformed) for s in scene.sensors}
+    shortcuts = [lump.describe() for lump in bld.lumps]
+    tree = choose_tree(system, scene.solver.coordinates) if scene.solver.shortcuts else []
+    integrated = JointCoordinates(system, tree, q0) if tree else system
+    shortcuts += [f"joint {joint.name!r} ({joint.kind.value}) in joint coordinates: "
+                  f"{len(joint.equations)} constraint equations gone" for joint, _, _ in tree]
     return Plant(scene, system, q0, w0, sensors, dict(scene.inputs), removed,
-                 tuple(lump.describe() for lump in bld.lumps), bld.scene_bodies)
+                 tuple(shortcuts), bld.scene_bodies, integrated)
 
 
 def _sensor(spec, system: System, bld: _Builder, marker, joint_markers, undeformed):

@@ -68,7 +68,7 @@ def make_integrator(plant: Plant, solver=None):
     if method == "modal_exact":
         return ModalExact(plant.system, plant.q0, plant.w0, inputs=plant.inputs)
     if method == "generalized_alpha":
-        return GeneralizedAlpha(plant.system, plant.q0, plant.w0, step=s.step,
+        return GeneralizedAlpha(plant.integrated, plant.q0, plant.v0, step=s.step,
                                 rho_inf=s.rho_inf, newton_tol=s.newton_tol,
                                 tolerance=s.tolerance, reuse_across_steps=s.reuse_jacobian,
                                 inputs=plant.inputs)
@@ -113,7 +113,7 @@ def simulate(scene: Scene, *, plant: Plant | None = None, progress: bool = False
         # one sample per instant: the controller's sensor, the outputs and the constraint
         # check share its marker states; input sensors see the controller's new value,
         # since the sample holds the live input dictionary
-        sample = plant.sample(s.q, s.w, integ.inputs, t)
+        sample = plant.sample(s.q, integ.system.full_velocities(s.q, s.w), integ.inputs, t)
         if pid is not None and _on_grid(t, sample_every):
             integ.inputs[ctrl.output] = pid.update(plant.sensors[ctrl.sensor](sample))
         if _on_grid(t, scene.output.interval):
