@@ -11,6 +11,7 @@ from flexfmu.integrate.generalized_alpha import GeneralizedAlpha
 from flexfmu.mbs.body import BodyModel
 from flexfmu.mbs.joints import Joint, JointKind
 from flexfmu.mbs.markers import Marker
+from flexfmu.mbs.rotations import expm_so3
 from flexfmu.mbs.system import System
 from flexfmu.modal.reduced_body import Reduction, reduce
 from flexfmu.scene import load_scene
@@ -187,3 +188,34 @@ def test_the_two_frames_differ_at_second_order_in_the_deformation(tmp_path):
     soft, stiff = (np.abs(tip(E, True) - tip(E, False)).max() for E in ("207e9", "2070e9"))
     assert 1e-6 < soft < 1e-3
     assert soft / stiff > 50
+
+
+def test_rigid_body_at_its_centre_of_mass_skips_only_zero_terms():
+    """A rigid body with its frame at the centre of mass takes the short path (constant M,
+    Euler's equations); the same body with its frame 0.3 m off the centre takes the general
+    one. Tumbling under gravity, both give the same centre-of-mass acceleration and
+    angular acceleration: r_C'' = r_O'' + A (omega' x c + omega x (omega x c))."""
+    m, J_c, c = 3.0, np.diag([0.2, 0.5, 0.7]), np.array([0.3, -0.1, 0.2])
+    centred = BodyModel.rigid("centred", m, J_c)
+    S = m * c
+    skew_S = np.array([[0, -S[2], S[1]], [S[2], 0, -S[0]], [-S[1], S[0], 0]])
+    offset_inv = replace(centred.inv, first_moment=S, translation_rotation=-skew_S,
+                         inertia=J_c + m * (c @ c * I3 - np.outer(c, c)))
+    offset = BodyModel("offset", offset_inv, np.zeros(0), np.zeros((0, 0)))
+    assert centred._constant_mass is not None and offset._constant_mass is None
+    A = expm_so3(np.array([0.3, -0.7, 0.4]))
+    omega = np.array([2.0, -1.0, 3.0])
+    rc_dot = np.array([0.5, 0.2, -0.1])
+    accelerations = []
+    for body, r, r_dot in ((centred, np.zeros(3), rc_dot),
+                           (offset, -A @ c, rc_dot - A @ np.cross(omega, c))):
+        system = System([body], gravity=G)
+        q = system.initial_configuration([r])
+        q.A[0] = A
+        w_dot, _ = system.accelerations(q, np.concatenate([r_dot, omega]), 0.0, {})
+        accelerations.append(w_dot)
+    (a_c, al_c), (a_o, al_o) = ((w[:3], w[3:]) for w in accelerations)
+    assert np.allclose(al_c, al_o, atol=1e-12)
+    assert np.allclose(a_c, a_o + A @ (np.cross(al_o, c) + np.cross(omega, np.cross(omega, c))),
+                       atol=1e-12)
+    assert not np.allclose(al_c, 0.0)

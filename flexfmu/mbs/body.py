@@ -78,8 +78,18 @@ class BodyModel:
     # --- mass blocks ------------------------------------------------------------------
 
     def __post_init__(self):
-        """Flattened invariants for the mode sums below (sum_k a_k X_k = a @ X_flat)."""
+        """Flattened invariants for the mode sums below (sum_k a_k X_k = a @ X_flat), and
+        whether the body is rigid with its frame at the centre of mass: then M is constant
+        and the coupling terms vanish identically, so they are not evaluated."""
         inv, m = self.inv, self.n_modes
+        at_centre = m == 0 and not self.grounded and not np.any(inv.first_moment) and \
+            not np.any(inv.translation_rotation)
+        constant = None
+        if at_centre:
+            constant = np.zeros((6, 6))
+            constant[:3, :3], constant[3:, 3:] = inv.mass * np.eye(3), inv.inertia
+            constant.setflags(write=False)
+        object.__setattr__(self, "_constant_mass", constant)
         csym = inv.inertia_qq + inv.inertia_qq.transpose(1, 0, 2, 3)   # symmetric in k, l
         flat = {"_A": inv.first_moment_q.reshape(m, 9),
                 "_B": (inv.inertia_q + inv.inertia_q.transpose(0, 2, 1)).reshape(m, 9),
@@ -104,6 +114,8 @@ class BodyModel:
         m = self.n_modes
         if self.grounded:
             return np.eye(m)
+        if self._constant_mass is not None:
+            return self._constant_mass
         Mvw, J, Mwa, _ = self.blocks(a) if blocks is None else blocks
         M = np.zeros((6 + m, 6 + m))
         M[:3, :3] = self.inv.mass * np.eye(3)
@@ -122,6 +134,9 @@ class BodyModel:
         m = self.n_modes
         if self.grounded:
             return np.zeros(m)
+        if self._constant_mass is not None:           # Euler's equations: omega x J omega
+            om = w[3:6]
+            return np.concatenate([np.zeros(3), cross(om, self.inv.inertia @ om)])
         Mvw, J, Mwa, dJ = self.blocks(a) if blocks is None else blocks
         St = self.inv.translation_coupling
         rd, om, ad = w[:3], w[3:6], w[6:]
@@ -171,6 +186,8 @@ class BodyModel:
     def gravity_forces(self, r, A, a, g) -> np.ndarray:
         """Generalized gravity from V = -g . (m r + A S(a))."""
         m = self.n_modes
+        if self._constant_mass is not None:
+            return np.concatenate([self.inv.mass * g, np.zeros(3)])
         gb = A.T @ g
         if self.grounded:
             return self.inv.translation_coupling.T @ gb

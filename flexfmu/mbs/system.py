@@ -153,15 +153,17 @@ class System:
         """M (n, n) and Q - h (n,) (None for w = None), each body's mass blocks formed once."""
         M = np.zeros((self.n, self.n))
         f = None if w is None else np.zeros(self.n)
+        gravity = np.any(self.gravity)
         for b, body in enumerate(self.bodies):
             s = self.body_slice(b)
-            blocks = None if body.grounded else body.blocks(q.a[b])
+            blocks = None if body.grounded or body.n_modes == 0 else body.blocks(q.a[b])
             M[s, s] = body.mass_matrix(q.A[b], q.a[b], blocks)
             if w is None:
                 continue
             wb = w[s]
-            fb = body.gravity_forces(q.r[b], q.A[b], q.a[b], self.gravity) - \
-                body.inertia_forces(q.A[b], q.a[b], wb, blocks)
+            fb = -body.inertia_forces(q.A[b], q.a[b], wb, blocks)
+            if gravity:
+                fb += body.gravity_forces(q.r[b], q.A[b], q.a[b], self.gravity)
             if body.n_modes:
                 fb[-body.n_modes:] += body.elastic_forces(q.a[b], wb[-body.n_modes:])
             f[s] += fb

@@ -7,11 +7,10 @@
 - Tree joints whose markers move with their bodies' frames alone run in joint
   coordinates (:mod:`flexfmu.mbs.joint_coordinates`): no constraint equations and no
   multipliers for them. ``coordinates = "auto"`` takes those whose velocity map is
-  constant (joints to ground at the child's frame origin), the case where they cost less
-  per step than the constraints they replace; elsewhere the per-step work of the
-  recursive kinematics exceeds what the smaller system saves (0.65 to 0.98 of the
-  speed on chains of 1 to 32 rigid links, benchmarks/joint_coordinates.py), so
-  ``"joint"`` asks for all of them.
+  constant (joints to ground at the child's frame origin), where they cost no more per
+  step than the constraints they replace; elsewhere the recursive kinematics cost more
+  than the smaller system saves (0.62 to 0.84 of the speed on chains of 1 to 32 rigid
+  links, ``benchmarks/joint_coordinates.py``), so ``"joint"`` asks for all of them.
 - ``method = "auto"`` integrates linear structures fixed to ground exactly
   (:mod:`flexfmu.integrate.modal_exact`) and everything else by generalized-alpha.
 
