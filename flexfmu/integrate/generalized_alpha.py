@@ -35,12 +35,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from functools import partial
-
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from scipy.linalg import lapack
 
 from ..errors import InputError, SolverError
 from ..mbs.system import Configuration, System
@@ -212,7 +210,7 @@ class GeneralizedAlpha:
             M, f = sys_.mass_and_forces(q, w, t1, self.inputs, states)
             phi, J = sys_.constraints(q, states, t1, self.inputs)
             res = M @ w_dot - f + J.T @ lam
-            if not (np.all(np.isfinite(res)) and np.all(np.isfinite(phi))):
+            if not np.isfinite(res.sum() + phi.sum()):     # a NaN or inf anywhere
                 raise SolverError(f"t = {t1:.6g} s: non-finite residual in Newton iteration {it}")
             if self._lu is None or self._lu[1] != h:
                 self._factorize(M, J, h, bprime, sys_.convective_damping(q, w))
@@ -236,7 +234,7 @@ class GeneralizedAlpha:
             raise SolverError(f"t = {t1:.6g} s: Newton did not converge in "
                               f"{self.max_iterations} iterations (step {h:.3g} s)")
         acc, w, w_dot = kinematics(dq)
-        if not (np.all(np.isfinite(w)) and np.all(np.isfinite(w_dot)) and np.all(np.isfinite(lam))):
+        if not np.isfinite(w.sum() + w_dot.sum() + lam.sum()):
             raise SolverError(f"t = {t1:.6g} s: the step produced non-finite values")
         err = 0.0
         if self.tolerance is not None:
@@ -253,17 +251,16 @@ class GeneralizedAlpha:
         K[:n, :n] = M + (gprime / bprime) * damping + self._stiffness / bprime
         K[:n, n:] = J.T
         K[n:, :n] = J
-        singular = f"singular iteration matrix at h = {h:.3g} s (redundant or inconsistent " \
-            "constraints)"
         if K.shape[0] >= self.SPARSE_FROM:            # large and block-sparse: SuperLU
             try:
                 solve = spla.splu(sp.csc_matrix(K)).solve
             except RuntimeError:
-                raise SolverError(singular) from None
-        else:
-            factors = sla.lu_factor(K, check_finite=False)
-            if np.any(np.diag(factors[0]) == 0):
-                raise SolverError(singular)
-            solve = partial(sla.lu_solve, factors, check_finite=False)
+                solve = None
+        else:                                         # LAPACK getrf / getrs directly
+            lu, piv, info = lapack.dgetrf(K, overwrite_a=True)
+            solve = None if info else (lambda b: lapack.dgetrs(lu, piv, b)[0])
+        if solve is None:
+            raise SolverError(f"singular iteration matrix at h = {h:.3g} s (redundant or "
+                              "inconsistent constraints)")
         self._lu = (solve, h)
         self.n_factorizations += 1

@@ -118,12 +118,12 @@ class BodyModel:
             return self._constant_mass
         Mvw, J, Mwa, _ = self.blocks(a) if blocks is None else blocks
         M = np.zeros((6 + m, 6 + m))
-        M[:3, :3] = self.inv.mass * np.eye(3)
+        M[0, 0] = M[1, 1] = M[2, 2] = self.inv.mass
         M[:3, 3:6] = A @ Mvw
         M[:3, 6:] = A @ self.inv.translation_coupling
         M[3:6, 3:6] = J
         M[3:6, 6:] = Mwa
-        M[6:, 6:] = np.eye(m)
+        M[range(6, 6 + m), range(6, 6 + m)] = 1.0
         M[3:, :3] = M[:3, 3:].T
         M[6:, 3:6] = Mwa.T
         return M

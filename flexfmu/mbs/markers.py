@@ -15,6 +15,8 @@ import numpy as np
 
 from .rotations import skew, skew_columns
 
+_I3 = np.eye(3)
+
 
 @dataclass(frozen=True)
 class Marker:
@@ -94,7 +96,7 @@ class MarkerKinematics:
         else:
             C = self.frame
         if not body.grounded:
-            Jp[:, :3] = np.eye(3)
+            Jp[:, :3] = _I3
             Jp[:, 3:6] = -A @ skew(u)
             Jr[:, 3:6] = A
             Ju[:, :, 3:6] = -np.matmul(A, skew_columns(C))

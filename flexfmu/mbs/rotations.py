@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+_I3 = np.eye(3)
+
 
 def skew(v: np.ndarray) -> np.ndarray:
     """Cross-product matrix: skew(a) @ b = a x b."""
@@ -33,7 +35,7 @@ def expm_so3(theta: np.ndarray) -> np.ndarray:
     else:
         t = np.sqrt(t2)
         a, b = np.sin(t) / t, (1.0 - np.cos(t)) / t2
-    return np.eye(3) + a * S + b * (S @ S)
+    return _I3 + a * S + b * (S @ S)
 
 
 def right_jacobian_inverse(x: np.ndarray) -> np.ndarray:

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.linalg import lapack
 
 from ..errors import SolverError
 from .body import BodyModel
@@ -42,6 +43,8 @@ class System:
     def __post_init__(self):
         sizes = [b.n_dof for b in self.bodies]
         self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+        self._slices = [slice(int(a), int(b)) for a, b in zip(self.offsets, self.offsets[1:])]
+        self._gravity_on = bool(np.any(self.gravity))
         self.n = int(self.offsets[-1])
         self.n_constraints = sum(n_equations(j) for j in self.joints)
         self.active_rows = np.arange(self.n_constraints)   # reduced by redundancy removal
@@ -61,7 +64,7 @@ class System:
                              [np.zeros(b.n_modes) for b in self.bodies])
 
     def body_slice(self, b: int) -> slice:
-        return slice(self.offsets[b], self.offsets[b + 1])
+        return self._slices[b]
 
     def retract(self, q: Configuration, dq: np.ndarray, frames=None) -> Configuration:
         """q composed with the increment dq (n,): r + dr, A exp(dtheta), a + da; the
@@ -153,7 +156,7 @@ class System:
         """M (n, n) and Q - h (n,) (None for w = None), each body's mass blocks formed once."""
         M = np.zeros((self.n, self.n))
         f = None if w is None else np.zeros(self.n)
-        gravity = np.any(self.gravity)
+        gravity = self._gravity_on
         for b, body in enumerate(self.bodies):
             s = self.body_slice(b)
             blocks = None if body.grounded or body.n_modes == 0 else body.blocks(q.a[b])
@@ -243,13 +246,12 @@ class System:
 
 
 def _solve_index1(M, J, f, g, t):
-    """[[M, J^T], [J, 0]] [x; y] = [f; g] (M x = f without constraints)."""
+    """[[M, J^T], [J, 0]] [x; y] = [f; g] (M x = f without constraints), by LAPACK gesv."""
     n, nc = M.shape[0], J.shape[0]
     K = np.zeros((n + nc, n + nc))
     K[:n, :n], K[:n, n:], K[n:, :n] = M, J.T, J
-    try:
-        sol = np.linalg.solve(K, np.concatenate([f, g]))
-    except np.linalg.LinAlgError:
+    _, _, sol, info = lapack.dgesv(K, np.concatenate([f, g]))
+    if info:
         raise SolverError(f"t = {t:.6g} s: singular [[M, J^T], [J, 0]]: redundant "
-                          "constraints or a body without mass") from None
+                          "constraints or a body without mass")
     return sol[:n], sol[n:]
