@@ -8,13 +8,13 @@ explicit function of the parent's frame and the joint's own coordinates theta (k
     A_c = A_p R exp(skew(H_w theta)),    r_c = r_p + A_p (s_p + d) - A_c s_c,
     d = d_0 + H_t theta,
 
-with R the relative rotation, d the markers' offset (parent axes), s_p and s_c the marker points in body axes, H_w (3, k) the
-rotation axes in child axes and H_t (3, k) the sliding axes in parent axes (revolute: z,
-spherical: I, prismatic: z, fixed: none). Such joints are taken from ground outwards; the
-velocities of all bodies are then w = G(q) v and w_dot = G v_dot + c(q, v), with v the
-joint rates, the modal rates and the velocities of the bodies left free, and the equations
-of motion are those of the DAE projected on v (the velocity transformation; Jerkovsky,
-J. Guidance and Control 1 (1978) 173-182):
+with R the relative rotation, d the markers' offset (parent axes), s_p and s_c the marker
+points in body axes, H_w (3, k) the rotation axes in child axes and H_t (3, k) the sliding
+axes in parent axes (revolute: z, spherical: I, prismatic: z, fixed: none). Such joints
+are taken from ground outwards; the velocities of all bodies are then w = G(q) v and
+w_dot = G v_dot + c(q, v), with v the joint rates, the modal rates and the velocities of
+the bodies left free, and the equations of motion are those of the DAE projected on v
+(the velocity transformation; Jerkovsky, J. Guidance and Control 1 (1978) 173-182):
 
     G^T M G v_dot = G^T (Q - h - M c) - (Phi_q G)^T lambda,     Phi(q) = 0,
 
@@ -31,7 +31,7 @@ import numpy as np
 from .assembly import independent_rows
 from .joints import JointKind
 from .rotations import cross, expm_so3, skew
-from .system import Configuration, System, _solve_index1
+from .system import Configuration, System, solve_index1
 
 _Z = np.array([[0.0], [0.0], [1.0]])
 
@@ -324,7 +324,7 @@ class JointCoordinates:
             jdot = self.rest.rate_along(q, w, lambda qq: self.rest.constraints(qq, t=t,
                                                                               inputs=inputs)[1])
             g = -(jdot @ w + self.rest.constraint_time_derivatives(t, inputs)[1] + J @ c)
-        return _solve_index1(G.T @ M @ G, J @ G, G.T @ (f - M @ c), g, t)
+        return solve_index1(G.T @ M @ G, J @ G, G.T @ (f - M @ c), g, t)
 
     def input_jump(self, q: Configuration, v: np.ndarray, t: float, before: dict, after: dict):
         """As System.input_jump, projected: the change of G^T Q_loads alone."""
@@ -335,7 +335,7 @@ class JointCoordinates:
             self.rest.load_forces(q, w, t, before, states)
         M, _ = self.rest.mass_and_forces(q, None, t, after)
         _, J = self.rest.constraints(q, states, t, after)
-        return _solve_index1(G.T @ M @ G, J @ G, G.T @ dQ, np.zeros(J.shape[0]), t)
+        return solve_index1(G.T @ M @ G, J @ G, G.T @ dQ, np.zeros(J.shape[0]), t)
 
     def modal_matrices(self):
         """Modal stiffness and damping (n, n): the modal rates pass through G unchanged."""

@@ -201,10 +201,10 @@ class System:
         M, f = self.mass_and_forces(q, w, t, inputs, states)
         _, J = self.constraints(q, states, t, inputs)
         if J.shape[0] == 0:
-            return _solve_index1(M, J, f, np.zeros(0), t)
+            return solve_index1(M, J, f, np.zeros(0), t)
         jdot = self.rate_along(q, w, lambda qq: self.constraints(qq, t=t, inputs=inputs)[1])
         jdot_w = jdot @ w + self.constraint_time_derivatives(t, inputs)[1]
-        return _solve_index1(M, J, f, -jdot_w, t)
+        return solve_index1(M, J, f, -jdot_w, t)
 
     def input_jump(self, q: Configuration, w: np.ndarray, t: float, before: dict, after: dict):
         """Change (d w_dot, d lambda) of the accelerations when held inputs jump from
@@ -214,7 +214,7 @@ class System:
         dQ = self.load_forces(q, w, t, after, states) - self.load_forces(q, w, t, before, states)
         M = self.mass_matrix(q)
         _, J = self.constraints(q, states, t, after)
-        return _solve_index1(M, J, dQ, np.zeros(J.shape[0]), t)
+        return solve_index1(M, J, dQ, np.zeros(J.shape[0]), t)
 
     def convective_damping(self, q: Configuration, w: np.ndarray):
         """The velocity dependence of the velocity-product forces for the iteration matrix:
@@ -245,7 +245,7 @@ class System:
         return {"kinetic": kin, "gravity": grav, "elastic": ela, "total": kin + grav + ela}
 
 
-def _solve_index1(M, J, f, g, t):
+def solve_index1(M, J, f, g, t):
     """[[M, J^T], [J, 0]] [x; y] = [f; g] (M x = f without constraints), by LAPACK gesv."""
     n, nc = M.shape[0], J.shape[0]
     K = np.zeros((n + nc, n + nc))

@@ -36,9 +36,9 @@ class Reduction:
     max_frequency_hz : cut-off frequency of those modes [Hz], or None
     damping : modal damping
     frame : an interface node index the body's reference frame is attached to (its DOFs
-        are held for the reduction, so that every mode vanishes there: clamped reference
-        conditions, Shabana, Dynamics of Multibody Systems, sec. 5.5), or None for modes
-        with their rigid-body content removed (a frame that follows the mean motion)
+        are held for the reduction, so that every mode vanishes there: attached axes, or
+        clamped reference conditions), or None for modes with their rigid-body content
+        removed (a frame that follows the body's mean motion, close to mean axes)
     """
 
     interface: tuple = ()
