@@ -141,10 +141,10 @@ class FlexfmuSlave(Fmi2Slave):
         if self.integrator is not None:
             s = self.integrator.state
             state["integrator"] = {
-                "t": s.t, "r": s.q.r.tolist(), "A": s.q.A.tolist(),
-                "a": [x.tolist() for x in s.q.a], "w": s.w.tolist(), "w_dot": s.w_dot.tolist(),
+                "t": s.t, "q": _as_lists(s.q), "w": s.w.tolist(), "w_dot": s.w_dot.tolist(),
                 "acc": s.acc.tolist(), "lam": s.lam.tolist(), "state_inputs": dict(s.inputs),
                 "newton_rate": s.newton_rate, "rate_age": s.rate_age,
+                "q_eval": None if s.q_eval is None else _as_lists(s.q_eval),
                 "h": self.integrator.h, "inputs": dict(self.integrator.inputs)}
         return state
 
@@ -153,10 +153,10 @@ class FlexfmuSlave(Fmi2Slave):
         g = state["integrator"]
         if g is None or self.integrator is None:
             return
-        q = Configuration(np.array(g["r"]), np.array(g["A"]), [np.array(x) for x in g["a"]])
         self.integrator.set_state(IntegratorState(
-            g["t"], q, np.array(g["w"]), np.array(g["w_dot"]), np.array(g["acc"]),
-            np.array(g["lam"]), dict(g["state_inputs"]), g["newton_rate"], g["rate_age"]))
+            g["t"], _configuration(g["q"]), np.array(g["w"]), np.array(g["w_dot"]),
+            np.array(g["acc"]), np.array(g["lam"]), dict(g["state_inputs"]), g["newton_rate"],
+            g["rate_age"], None if g["q_eval"] is None else _configuration(g["q_eval"])))
         self.integrator.h = g["h"]
         self.integrator.inputs = dict(g["inputs"])
 
@@ -183,3 +183,11 @@ class FlexfmuSlave(Fmi2Slave):
                 unknown.set("dependencies", "")
                 SubElement(initial, "Unknown", index=unknown.get("index"), dependencies="")
         return root
+
+
+def _as_lists(q: Configuration) -> dict:
+    return {"r": q.r.tolist(), "A": q.A.tolist(), "a": [x.tolist() for x in q.a]}
+
+
+def _configuration(d: dict) -> Configuration:
+    return Configuration(np.array(d["r"]), np.array(d["A"]), [np.array(x) for x in d["a"]])

@@ -15,6 +15,7 @@ from flexfmu.mbs.rotations import expm_so3
 from flexfmu.mbs.system import System
 from flexfmu.modal.reduced_body import Reduction, reduce
 from flexfmu.scene import load_scene
+from flexfmu.sim.pid import DiscretePID
 from flexfmu.sim.plant import build_plant
 from flexfmu.sim.run import simulate
 from conftest import SCENARIOS, scenario_variant
@@ -147,6 +148,37 @@ def test_input_jump_is_the_change_of_the_index1_accelerations():
     w1, l1 = plant.system.accelerations(s.q, s.w, s.t, after)
     assert np.abs(d_w_dot - (w1 - w0)).max() < 1e-9 * np.abs(w1 - w0).max()
     assert np.abs(d_lam - (l1 - l0)).max() < 1e-9 * np.abs(l1 - l0).max()
+
+
+def test_input_jump_at_the_last_newton_iterate_costs_no_accuracy():
+    """The integrator evaluates the jump where its last Newton iteration formed the marker
+    states, M and Phi_q: one Newton increment (a predictor correction) away from q. The
+    jump differs from the one formed at q by under 1e-6 of it, and a P3 loop with it
+    follows the loop with jumps formed at q to 1e-11 m (seen: 2.3e-12 m)."""
+    plant = build_plant(load_scene(SCENARIOS / "pendulum_pid.toml"))
+    integ = GeneralizedAlpha(plant.system, plant.q0, plant.w0, inputs={"motor_torque": 0.0})
+    integ.advance_to(0.05)
+    s = integ.state.copy()
+    exact = plant.system.input_jump(s.q, s.w, s.t, {"motor_torque": 0.0},
+                                    {"motor_torque": 800.0})[0]
+    integ.inputs["motor_torque"] = 800.0
+    integ.advance_to(0.05)                        # applies the jump, takes no step
+    applied = integ.state.w_dot - s.w_dot
+    assert 0 < np.abs(applied - exact).max() < 1e-6 * np.abs(exact).max()
+
+    def loop(at_q):
+        integ = GeneralizedAlpha(plant.system, plant.q0, plant.w0, inputs=plant.inputs)
+        pid = DiscretePID(5000.0, 7000.0, 1300.0, 1e-3, 0.05)
+        tip = []
+        for k in range(500):
+            y = plant.measure(integ.state.q, integ.state.w, integ.inputs)["tip_y"]
+            tip.append(y)
+            integ.inputs["motor_torque"] = pid.update(y)
+            if at_q:
+                integ.state.q_eval = None             # the jump formed at q itself
+            integ.advance_to((k + 1) * 1e-3)
+        return np.array(tip)
+    assert np.abs(loop(True) - loop(False)).max() < 1e-11
 
 
 def test_zero_order_hold_loop_stays_second_order():

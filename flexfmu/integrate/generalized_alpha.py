@@ -24,7 +24,11 @@ Solving ODEs II, sec. IV.8), is below ``newton_tol``: most steps then need one i
 A held input that changes between steps (a zero-order-hold controller) is a jump in the
 forcing: the change of the index-1 accelerations it causes (at the same q, w, t) is added
 to w_dot and to a. Without that the accelerations carried over belong to the old input,
-and the error of a PID loop sampled every few steps falls only as h.
+and the error of a PID loop sampled every few steps falls only as h. It is evaluated at
+the step's last Newton iterate, one Newton increment (a correction of the predictor) away
+from q, with the marker states, mass matrix and constraint Jacobian formed there: on P3
+that changes the jump by under 1e-6 of it and the tip by 2e-12 m, and saves forming them
+again (a fifth of a step).
 
 With a ``tolerance`` the step size is controlled by the local error estimate of Zienkiewicz
 & Xie (Earthquake Eng. Struct. Dyn. 20 (1991) 871-887) for Newmark-type methods,
@@ -57,11 +61,13 @@ class IntegratorState:
     inputs: dict = field(default_factory=dict)   # the held inputs w_dot and acc belong to
     newton_rate: float = float("nan")   # last measured Newton contraction |d_k| / |d_k-1|
     rate_age: int = 0                   # steps since it was measured
+    q_eval: Configuration | None = None  # the last Newton iterate's positions (None at t0)
 
     def copy(self) -> "IntegratorState":
         return IntegratorState(self.t, self.q.copy(), self.w.copy(), self.w_dot.copy(),
                                self.acc.copy(), self.lam.copy(), dict(self.inputs),
-                               self.newton_rate, self.rate_age)
+                               self.newton_rate, self.rate_age,
+                               None if self.q_eval is None else self.q_eval.copy())
 
 
 def coefficients(rho_inf: float):
@@ -117,6 +123,7 @@ class GeneralizedAlpha:
         self.n_steps = self.n_iterations = self.n_factorizations = self.n_rejected = 0
         self._stiffness, self._damping = system.modal_matrices()
         self._lu = None                 # (solve, h) of the iteration matrix
+        self._evaluated = None          # (q, marker states, M, Phi_q) of the last iterate
         w_dot, lam = system.accelerations(q0, np.asarray(w0, float), t0, self.inputs)
         self.state = IntegratorState(t0, q0.copy(), np.asarray(w0, float).copy(), w_dot,
                                      w_dot.copy(), lam, dict(self.inputs))
@@ -138,7 +145,11 @@ class GeneralizedAlpha:
         changed since the last step shift the accelerations by the jump they cause."""
         if self.inputs != self.state.inputs:     # a jump in the forcing (zero-order hold)
             s = self.state
-            d_w_dot, d_lam = self.system.input_jump(s.q, s.w, s.t, s.inputs, self.inputs)
+            at, evaluated = s.q if s.q_eval is None else s.q_eval, None
+            if self._evaluated is not None and self._evaluated[0] is at:
+                evaluated = self._evaluated[1:]        # else formed again (after set_state)
+            d_w_dot, d_lam = self.system.input_jump(at, s.w, s.t, s.inputs, self.inputs,
+                                                    evaluated)
             s.w_dot, s.acc, s.lam = s.w_dot + d_w_dot, s.acc + d_w_dot, s.lam + d_lam
             s.inputs = dict(self.inputs)
         while self.state.t < t_end - 1e-12 * max(1.0, abs(t_end)):
@@ -209,6 +220,7 @@ class GeneralizedAlpha:
             states = sys_.marker_states(q)
             M, f = sys_.mass_and_forces(q, w, t1, self.inputs, states)
             phi, J = sys_.constraints(q, states, t1, self.inputs)
+            self._evaluated = (q, states, M, J)
             res = M @ w_dot - f + J.T @ lam
             if not np.isfinite(res.sum() + phi.sum()):     # a NaN or inf anywhere
                 raise SolverError(f"t = {t1:.6g} s: non-finite residual in Newton iteration {it}")
@@ -241,7 +253,7 @@ class GeneralizedAlpha:
             e = h * h * abs(beta - 1.0 / 6.0) * (w_dot - s.w_dot)
             err = float(np.abs(e).max() / (self.tolerance * (1.0 + np.abs(h * dq).max())))
         return IntegratorState(t1, sys_.retract(s.q, h * dq), w, w_dot, acc, lam, s.inputs,
-                               rate, age), err
+                               rate, age, self._evaluated[0]), err
 
     def _factorize(self, M, J, h, bprime, convective=None):
         gprime = self.gamma / (h * self.beta)

@@ -326,16 +326,20 @@ class JointCoordinates:
             g = -(jdot @ w + self.rest.constraint_time_derivatives(t, inputs)[1] + J @ c)
         return solve_index1(G.T @ M @ G, J @ G, G.T @ (f - M @ c), g, t)
 
-    def input_jump(self, q: Configuration, v: np.ndarray, t: float, before: dict, after: dict):
-        """As System.input_jump, projected: the change of G^T Q_loads alone."""
-        states = self.marker_states(q)
+    def input_jump(self, q: Configuration, v: np.ndarray, t: float, before: dict, after: dict,
+                   evaluated=None):
+        """As System.input_jump, projected: the change of G^T Q_loads alone; ``evaluated``:
+        (marker states, G^T M G, Phi_q G) at q when at hand."""
+        if evaluated is None:
+            states = self.marker_states(q)
+            evaluated = (states, self.mass_and_forces(q, None, t, after)[0],
+                         self.constraints(q, states, t, after)[1])
+        states, M, J = evaluated
         G = self.velocity_map(q)
         w = G @ v
         dQ = self.rest.load_forces(q, w, t, after, states) - \
             self.rest.load_forces(q, w, t, before, states)
-        M, _ = self.rest.mass_and_forces(q, None, t, after)
-        _, J = self.rest.constraints(q, states, t, after)
-        return solve_index1(G.T @ M @ G, J @ G, G.T @ dQ, np.zeros(J.shape[0]), t)
+        return solve_index1(M, J, G.T @ dQ, np.zeros(J.shape[0]), t)
 
     def modal_matrices(self):
         """Modal stiffness and damping (n, n): the modal rates pass through G unchanged."""

@@ -206,14 +206,17 @@ class System:
         jdot_w = jdot @ w + self.constraint_time_derivatives(t, inputs)[1]
         return solve_index1(M, J, f, -jdot_w, t)
 
-    def input_jump(self, q: Configuration, w: np.ndarray, t: float, before: dict, after: dict):
+    def input_jump(self, q: Configuration, w: np.ndarray, t: float, before: dict, after: dict,
+                   evaluated=None):
         """Change (d w_dot, d lambda) of the accelerations when held inputs jump from
         ``before`` to ``after`` at fixed q, w, t: the index-1 system with the change of the
-        load forces alone (M, Phi_q and J_dot w stay as they are)."""
-        states = self.marker_states(q)
+        load forces alone (M, Phi_q and J_dot w stay as they are). ``evaluated``: the
+        (marker states, M, Phi_q) at q when at hand."""
+        if evaluated is None:
+            states = self.marker_states(q)
+            evaluated = (states, self.mass_matrix(q), self.constraints(q, states, t, after)[1])
+        states, M, J = evaluated
         dQ = self.load_forces(q, w, t, after, states) - self.load_forces(q, w, t, before, states)
-        M = self.mass_matrix(q)
-        _, J = self.constraints(q, states, t, after)
         return solve_index1(M, J, dQ, np.zeros(J.shape[0]), t)
 
     def convective_damping(self, q: Configuration, w: np.ndarray):
