@@ -145,3 +145,24 @@ def test_unknown_coordinates_choice_is_named(tmp_path):
                             ("rho_inf = 0.8", 'rho_inf = 0.8\ncoordinates = "minimal"'))
     with pytest.raises(InputError, match="coordinates"):
         load_scene(path)
+
+
+def test_flexible_pendulum_hinged_off_its_frame_origin_agrees_with_the_dae(tmp_path):
+    """P1 moved 1 m along x, its frame attached at the hinge node, which is then 1 m from
+    the frame origin: the velocity map depends on the swing angle and the body carries
+    modes. Joint and absolute coordinates converge to one swing (difference ~ h^2)."""
+    interface = 'interface = ["start", "end"]'
+    path = scenario_variant(tmp_path, "pendulum_free.toml",
+                            ("start = [0.0, 0.0, 0.0]", "start = [1.0, 0.0, 0.0]"),
+                            ("end = [2.0, 0.0, 0.0]", "end = [3.0, 0.0, 0.0]"),
+                            ("position = [2.0, 0.0, 0.0]", "position = [3.0, 0.0, 0.0]"),
+                            ("at = [0.0, 0.0, 0.0]", "at = [1.0, 0.0, 0.0]"),
+                            ("at = [2.0, 0.0, 0.0]", "at = [3.0, 0.0, 0.0]"),
+                            (interface, interface + '\nframe = "start"'),
+                            ("end_time = 3.0", "end_time = 0.5"))
+    scene = load_scene(path)
+    plant = build_plant(with_solver(scene, coordinates="joint"))
+    assert plant.integrated.n == plant.system.n - 5 and plant.integrated._G is None
+    d = differences(with_solver(scene, newton_tol=1e-13), [1e-3, 5e-4], ["tip_x", "tip_y"])
+    assert np.all(d[0] / d[1] > 3.5)
+    assert d[1].max() < 1e-6 * 2.0
