@@ -28,7 +28,7 @@ and the error of a PID loop sampled every few steps falls only as h. It is evalu
 the step's last Newton iterate, one Newton increment (a correction of the predictor) away
 from q, with the marker states, mass matrix and constraint Jacobian formed there: on P3
 that changes the jump by under 1e-6 of it and the tip by 2e-12 m, and saves forming them
-again (a fifth of a step).
+again (about a sixth of a step).
 
 With a ``tolerance`` the step size is controlled by the local error estimate of Zienkiewicz
 & Xie (Earthquake Eng. Struct. Dyn. 20 (1991) 871-887) for Newmark-type methods,
