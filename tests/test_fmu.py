@@ -224,3 +224,31 @@ def test_build_errors(tmp_path, capsys):
     assert "must end in .fmu" in capsys.readouterr().err
     bad = scenario_variant(tmp_path, "pendulum_free.toml", ("elements = 20", "elements = 0"))
     assert main([str(bad), "-o", str(tmp_path / "x.fmu")]) == 2
+
+
+def test_fmu_of_a_scene_in_joint_coordinates(tmp_path):
+    """The pendulum with its frame on the hinge runs in joint coordinates, inside the FMU
+    as in-process: the same tip to 1e-12 m, and its state round trip stays bit-identical."""
+    interface = 'interface = ["start", "end"]'
+    scene_file = scenario_variant(tmp_path, "pendulum_free.toml",
+                                  (interface, interface + '\nframe = "start"'))
+    plant = build_plant(load_scene(scene_file))
+    assert plant.integrated is not plant.system
+    unzipped = extract(str(build_fmu(scene_file, tmp_path / "hinged.fmu")),
+                       unzipdir=str(tmp_path / "hinged"))
+    s, vr = instance(unzipped)
+    tips = steps(s, vr, 800.0, 100)
+    state = s.getFMUstate()
+    first = steps(s, vr, 800.0, 20, t0=0.1)
+    s.setFMUstate(s.deSerializeFMUstate(s.serializeFMUstate(state)))
+    assert steps(s, vr, 800.0, 20, t0=0.1) == first
+    close(s)
+    plant.inputs["motor_torque"] = 800.0
+    integ = make_integrator(plant)
+    ref = []
+    for k in range(100):
+        integ.advance_to((k + 1) * 1e-3)
+        q, v = integ.state.q, integ.state.w
+        ref.append(plant.measure(q, plant.integrated.full_velocities(q, v), integ.inputs)["tip_y"])
+    assert np.abs(np.array(tips)[:, 1] - ref).max() < 1e-12
+    assert abs(ref[-1]) > 1e-3
