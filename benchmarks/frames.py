@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.chains import beam, joint
 from flexfmu.scene import load_scene
 from flexfmu.sim.run import simulate
 
@@ -35,33 +36,10 @@ def segmented(n: int, attached: bool) -> str:
     length = 2.0 / n
     parts = [head]
     for k in range(n):
-        parts.append(f"""
-[bodies.seg{k}]
-type = "flexible"
-[bodies.seg{k}.fe]
-mesh = "beam"
-material = "steel"
-start = [{k * length}, 0.0, 0.0]
-end = [{(k + 1) * length}, 0.0, 0.0]
-elements = {20 // n}
-orientation = [0.0, 1.0, 0.0]
-section = {{ shape = "rectangle", height_y = 0.1, width_z = 0.01 }}
-rotary_inertia = true
-[bodies.seg{k}.modes]
-interface = ["start", "end"]
-{'frame = "start"' if attached else ''}
-count = 4
-damping = {{ beta = 1e-3 }}
-""")
+        modes = ('frame = "start"\n' if attached else "") + "count = 4\ndamping = { beta = 1e-3 }"
+        parts.append(beam(f"seg{k}", k * length, (k + 1) * length, 20 // n, 0.1, modes))
         if k:
-            parts.append(f"""
-[[joints]]
-name = "weld{k}"
-type = "fixed"
-body_i = "seg{k - 1}"
-body_j = "seg{k}"
-at = [{k * length}, 0.0, 0.0]
-""")
+            parts.append(joint(f"weld{k}", "fixed", f"seg{k - 1}", f"seg{k}", k * length))
     tail = tail.replace('body_j = "pendulum"', 'body_j = "seg0"')
     parts.append(tail.replace('body_i = "pendulum"', f'body_i = "seg{n - 1}"'))
     return "".join(parts)

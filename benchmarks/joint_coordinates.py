@@ -28,6 +28,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from benchmarks.chains import joint  # noqa: E402
 from flexfmu.scene import load_scene  # noqa: E402
 from flexfmu.sim.plant import build_plant  # noqa: E402
 from flexfmu.sim.run import simulate  # noqa: E402
@@ -48,14 +49,9 @@ type = "rigid"
 mass = 1.0
 inertia = [0.001, 0.0833, 0.0833]
 position = [{k}.5, 0.0, 0.0]
-
-[[joints]]
-name = "j{k}"
-type = "revolute"
-body_i = "{'ground' if k == 0 else f'link{k - 1}'}"
-body_j = "link{k}"
-at = [{k}.0, 0.0, 0.0]
 """)
+        parts.append(joint(f"j{k}", "revolute", "ground" if k == 0 else f"link{k - 1}",
+                           f"link{k}", float(k)))
     parts.append(f"[solver]\nstep = {STEP}\n[output]\nend_time = 0.2\ninterval = 0.01\n")
     return "".join(parts)
 

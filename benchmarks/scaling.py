@@ -31,6 +31,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from benchmarks.chains import beam, joint  # noqa: E402
 from flexfmu.modal.reduced_body import reduce  # noqa: E402
 from flexfmu.scene import load_scene  # noqa: E402
 from flexfmu.sim.plant import build_plant  # noqa: E402
@@ -113,29 +114,9 @@ def chain_scene(links: int) -> str:
     parts = ['[scene]\nname = "chain"\ngravity = [0.0, -9.81, 0.0]\n',
              "[materials.steel]\ndensity = 7700.0\nyoungs_modulus = 207e9\npoisson_ratio = 0.3\n"]
     for k in range(links):
-        parts.append(f"""
-[bodies.link{k}]
-type = "flexible"
-[bodies.link{k}.fe]
-mesh = "beam"
-material = "steel"
-start = [{k}.0, 0.0, 0.0]
-end = [{k + 1}.0, 0.0, 0.0]
-elements = 10
-orientation = [0.0, 1.0, 0.0]
-section = {{ shape = "rectangle", height_y = 0.05, width_z = 0.01 }}
-[bodies.link{k}.modes]
-interface = ["start", "end"]
-count = 4
-
-[[joints]]
-name = "j{k}"
-type = "revolute"
-body_i = "{'ground' if k == 0 else f'link{k - 1}'}"
-body_j = "link{k}"
-at = [{k}.0, 0.0, 0.0]
-axis = [0.0, 0.0, 1.0]
-""")
+        parts.append(beam(f"link{k}", float(k), float(k + 1), 10, 0.05, "count = 4"))
+        parts.append(joint(f"j{k}", "revolute", "ground" if k == 0 else f"link{k - 1}",
+                           f"link{k}", float(k)))
     parts.append(f"""
 [[sensors]]
 name = "end_y"
