@@ -113,7 +113,8 @@ class JointCoordinates:
 
     It offers what the integrators use of a System, with velocities v in place of w:
     ``n``, ``retract``, ``marker_states``, ``mass_and_forces``, ``constraints``,
-    ``accelerations``, ``input_jump``, ``modal_matrices`` and ``full_velocities``.
+    ``accelerations``, ``input_jump``, ``modal_matrices``, ``convective_damping``, and
+    ``full_velocities`` / ``reduced_velocities`` to and from the velocities of all bodies.
     """
 
     def __init__(self, system: System, tree: list, q: Configuration):
@@ -345,9 +346,6 @@ class JointCoordinates:
         """Modal stiffness and damping (n, n): the modal rates pass through G unchanged."""
         K, D = self.full.modal_matrices()
         return self._G0.T @ K @ self._G0, self._G0.T @ D @ self._G0
-
-    def energy(self, q: Configuration, v: np.ndarray) -> dict:
-        return self.full.energy(q, self.full_velocities(q, v))
 
 
 def _double_cross_rate(om: np.ndarray, s: np.ndarray) -> np.ndarray:
