@@ -56,7 +56,7 @@ position = [{k}.5, 0.0, 0.0]
     return "".join(parts)
 
 
-def per_step_ms(scene, end_time: float) -> dict:
+def joint_against_absolute(scene, end_time: float) -> dict:
     """Median wall time per step [ms] and the unknowns of each choice of coordinates."""
     out = {}
     scene = replace(scene, output=replace(scene.output, end_time=end_time))
@@ -90,7 +90,7 @@ def main(argv=None) -> int:
         for n in links:
             path = Path(tmp) / f"chain_{n}.toml"
             path.write_text(rigid_chain(n))
-            rows.append((f"rigid chain, {n} links", n, per_step_ms(load_scene(path), end)))
+            rows.append((f"rigid chain, {n} links", n, joint_against_absolute(load_scene(path), end)))
             print(rows[-1][0], rows[-1][2])
         pendulum = (ROOT / "scenarios" / "pendulum_free.toml").read_text().replace(
             'interface = ["start", "end"]', 'interface = ["start", "end"]\nframe = "start"', 1)
@@ -99,7 +99,7 @@ def main(argv=None) -> int:
         for name, scene in (("spatial chain (tests)", load_scene(ROOT / "tests" / "scenes" /
                                                                   "spatial_chain.toml")),
                             ("P1, frame at the hinge", load_scene(path))):
-            rows.append((name, 0, per_step_ms(scene, end)))
+            rows.append((name, 0, joint_against_absolute(scene, end)))
             print(name, rows[-1][2])
     with (args.out / "joint_coordinates.csv").open("w", newline="") as f:
         writer = csv.writer(f)

@@ -1,3 +1,6 @@
+import re
+import tomllib
+from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -5,7 +8,26 @@ import pytest
 
 from flexfmu.fe import BeamSection, Material
 
-SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = ROOT / "scenarios"
+
+
+def pytest_configure(config):
+    """Stop with one message, not an import error per test module, when the Python that
+    runs the tests lacks the project's dependencies (read from pyproject.toml)."""
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    wanted = project["dependencies"] + project["optional-dependencies"]["test"]
+    missing = []
+    for requirement in wanted:
+        name = re.split(r"[<>=!~;\[ ]", requirement, maxsplit=1)[0]
+        try:
+            metadata.version(name)
+        except metadata.PackageNotFoundError:
+            missing.append(name)
+    if missing:
+        pytest.exit(f"this Python lacks the project's dependencies {missing}; set up and run "
+                    "the tests as the README says: python3 -m venv .venv && .venv/bin/pip "
+                    "install -e '.[test,ansys]' && .venv/bin/python -m pytest", returncode=4)
 
 STEEL = Material(density=7700.0, youngs_modulus=207e9, poisson_ratio=0.3)
 
