@@ -90,7 +90,8 @@ def main(argv=None) -> int:
         for n in links:
             path = Path(tmp) / f"chain_{n}.toml"
             path.write_text(rigid_chain(n))
-            rows.append((f"rigid chain, {n} links", n, joint_against_absolute(load_scene(path), end)))
+            rows.append((f"rigid chain, {n} links", n,
+                         joint_against_absolute(load_scene(path), end)))
             print(rows[-1][0], rows[-1][2])
         pendulum = (ROOT / "scenarios" / "pendulum_free.toml").read_text().replace(
             'interface = ["start", "end"]', 'interface = ["start", "end"]\nframe = "start"', 1)
