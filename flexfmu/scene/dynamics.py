@@ -65,7 +65,9 @@ class SolverSpec:
     or ``auto``: modal_exact where it applies, else generalized_alpha. ``shortcuts``: let
     the compile step lump welded rigid bodies into flexible ones and use joint coordinates
     (``flexfmu.sim.compile``); ``coordinates``: which tree joints get joint coordinates
-    (``auto``: where that is cheaper, ``joint``: all that can, ``absolute``: none)."""
+    (``auto``: where that is cheaper, ``joint``: all that can, ``absolute``: none);
+    ``kernel``: what steps generalized-alpha (``native``: the compiled kernel, ``python``: the
+    reference path, ``auto``: the kernel where it covers the scene)."""
     method: str = "auto"
     step: float = 1e-3
     rho_inf: float = 0.8
@@ -78,6 +80,7 @@ class SolverSpec:
     reuse_jacobian: bool = False
     shortcuts: bool = True
     coordinates: str = "auto"
+    kernel: str = "auto"                   # native, python, or auto: native where it covers
 
 
 @dataclass(frozen=True)
@@ -207,7 +210,8 @@ def read_solver(t: Table | None) -> SolverSpec:
                       t.number("max_step", None, positive=True),
                       t.number("tolerance", None, positive=True),
                       t.boolean("reuse_jacobian", False), t.boolean("shortcuts", True),
-                      t.string("coordinates", "auto", choices=("auto", "joint", "absolute")))
+                      t.string("coordinates", "auto", choices=("auto", "joint", "absolute")),
+                      t.string("kernel", "auto", choices=("auto", "native", "python")))
     if spec.rho_inf > 1:
         raise t.error("rho_inf", "must lie in [0, 1]", spec.rho_inf)
     t.done()

@@ -24,6 +24,7 @@ from ..modal.lumped import lump_point_mass
 from ..scene import FlexibleBody, Scene
 from ..scene.dynamics import COMPONENTS, GROUND, Attachment
 from .compile import choose_tree, find_lumps
+from .kernel import choose_kernel
 
 
 class MarkerStates:
@@ -86,6 +87,9 @@ class Plant:
     scene_bodies: dict = field(default_factory=dict)   # name -> ReducedBody, before compiling
     integrated: object = None          # what generalized-alpha integrates: the system, or
                                        # its JointCoordinates (None: the system)
+    sensor_plans: dict = field(default_factory=dict)   # name -> SensorPlan
+    kernel: object = None              # the NativePlant that steps it, or None: Python
+    engine: str = ""                   # which steps it (native kernel or Python), and why
 
     def __post_init__(self):
         if self.integrated is None:
@@ -220,55 +224,102 @@ def build_plant(scene: Scene, *, cache_dir=None, reduced: dict | None = None) ->
     undeformed = q0
     if scene.solver.initial_state == "static":
         q0, _ = static_equilibrium(system, q0, inputs=scene.inputs)
-    sensors = {s.name: _sensor(s, system, bld, sensor_markers.get(s.name), joint_markers,
-                               undeformed) for s in scene.sensors}
+    plans = {s.name: _sensor_plan(s, system, bld, sensor_markers.get(s.name), joint_markers,
+                                  undeformed) for s in scene.sensors}
+    sensors = {name: _evaluator(plan, system) for name, plan in plans.items()}
     shortcuts = [lump.describe() for lump in bld.lumps]
     tree = choose_tree(system, scene.solver.coordinates) if scene.solver.shortcuts else []
     integrated = JointCoordinates(system, tree, q0) if tree else system
     shortcuts += [f"joint {joint.name!r} ({joint.kind.value}) in joint coordinates: "
                   f"{len(joint.equations)} constraint equations gone" for joint, _, _ in tree]
-    return Plant(scene, system, q0, w0, sensors, dict(scene.inputs), removed,
-                 tuple(shortcuts), bld.scene_bodies, integrated)
+    plant = Plant(scene, system, q0, w0, sensors, dict(scene.inputs), removed,
+                  tuple(shortcuts), bld.scene_bodies, integrated, plans)
+    plant.kernel, plant.engine = choose_kernel(plant)
+    return plant
 
 
-def _sensor(spec, system: System, bld: _Builder, marker, joint_markers, undeformed):
-    """Sensor function of a Sample; displacements are measured from ``undeformed``."""
-    c = COMPONENTS.get(spec.component)
-    if spec.kind == "position":
-        return lambda s: float(s.position(marker)[c])
-    if spec.kind == "velocity":
-        return lambda s: float((s.states[marker].Jp @ s.velocities[marker])[c])
-    if spec.kind == "acceleration":
-        return _acceleration(system, marker, c)
+@dataclass(frozen=True, eq=False)
+class SensorPlan:
+    """A sensor in the terms of the system, read by both the Python path and the native
+    kernel. ``kind``: position, velocity, displacement (global, from ``data`` = [p0]),
+    node_displacement (body axes: ``data`` = the node's shape row), modal (``index`` = mode),
+    joint_angle, joint_rate (markers ``marker``, ``other``), input (``name``), beam_stress
+    (``data`` (2, 3, m)), shell_stress (``data`` (3, m)), acceleration, reaction (``index``
+    = active constraint row), energy (``name`` = component)."""
+
+    kind: str
+    marker: int = -1
+    other: int = -1
+    body: int = -1
+    index: int = 0
+    data: np.ndarray | None = None
+    name: str = ""
+
+
+def _sensor_plan(spec, system: System, bld: _Builder, marker, joint_markers, undeformed):
+    """The plan of one sensor; displacements are measured from ``undeformed``."""
+    c = COMPONENTS.get(spec.component, 0)
+    if spec.kind in ("position", "velocity", "acceleration"):
+        return SensorPlan(spec.kind, marker=marker, index=c)
     if spec.kind == "displacement":
         mk = system.markers[marker]
         if spec.frame == "body" and mk.node is not None:
             phi = system.bodies[mk.body].reduced.modes_t[mk.node][c]
-            return lambda s: float(phi @ s.q.a[mk.body])
+            return SensorPlan("node_displacement", body=mk.body, data=phi)
         p0 = system.marker_position(undeformed, marker)[c]
-        return lambda s: float(s.position(marker)[c] - p0)
+        return SensorPlan("displacement", marker=marker, index=c, data=np.array([p0]))
     if spec.kind in ("joint_angle", "joint_rate"):
         i, j, kind = joint_markers[spec.joint]
         if kind is not JointKind.REVOLUTE:
             raise InputError("angle and rate sensors need a revolute joint", field=spec.name,
                              value=spec.joint)
-        if spec.kind == "joint_angle":
-            return lambda s: revolute_angle(s.states[i], s.states[j])
-        return lambda s: float(s.states[i].C[:, 2] @ (s.states[j].Jr @ s.velocities[j]
-                                                       - s.states[i].Jr @ s.velocities[i]))
+        return SensorPlan(spec.kind, marker=i, other=j)
     if spec.kind == "reaction":
-        return _reaction(system, spec)
+        return SensorPlan("reaction", index=_reaction_row(system, spec))
     if spec.kind == "modal":
         b = bld.index(spec.where.body)
         if spec.mode > system.bodies[b].n_modes:
             raise InputError(f"the body has {system.bodies[b].n_modes} modes", field=spec.name,
                              value=spec.mode)
-        return lambda s: float(s.q.a[b][spec.mode - 1])
+        return SensorPlan("modal", body=b, index=spec.mode - 1)
     if spec.kind == "stress":
         return _stress(system, bld, spec)
     if spec.kind == "energy":
-        return lambda s: system.energy(s.q, s.w)[spec.component]
-    return lambda s: float(s.inputs[spec.signal])
+        return SensorPlan("energy", name=spec.component)
+    return SensorPlan("input", name=spec.signal)
+
+
+def _evaluator(plan: SensorPlan, system: System):
+    """The Python function of a Sample for a sensor plan."""
+    kind, marker, c = plan.kind, plan.marker, plan.index
+    if kind == "position":
+        return lambda s: float(s.position(marker)[c])
+    if kind == "velocity":
+        return lambda s: float((s.states[marker].Jp @ s.velocities[marker])[c])
+    if kind == "acceleration":
+        return _acceleration(system, marker, c)
+    if kind == "node_displacement":
+        return lambda s: float(plan.data @ s.q.a[plan.body])
+    if kind == "displacement":
+        p0 = plan.data[0]
+        return lambda s: float(s.position(marker)[c] - p0)
+    i, j = plan.marker, plan.other
+    if kind == "joint_angle":
+        return lambda s: revolute_angle(s.states[i], s.states[j])
+    if kind == "joint_rate":
+        return lambda s: float(s.states[i].C[:, 2] @ (s.states[j].Jr @ s.velocities[j]
+                                                       - s.states[i].Jr @ s.velocities[i]))
+    if kind == "reaction":
+        return lambda s: float(s.dynamics[1][c])
+    if kind == "modal":
+        return lambda s: float(s.q.a[plan.body][c])
+    if kind == "beam_stress":      # largest |N/A| + |Mz cy/Iz| + |My cz/Iy| of the two ends
+        return lambda s: float(np.abs(plan.data @ s.q.a[plan.body]).sum(axis=1).max())
+    if kind == "shell_stress":
+        return lambda s: float(von_mises((plan.data @ s.q.a[plan.body])[:, None])[0])
+    if kind == "energy":
+        return lambda s: system.energy(s.q, s.w)[plan.name]
+    return lambda s: float(s.inputs[plan.name])
 
 
 def _acceleration(system: System, marker: int, c: int):
@@ -285,8 +336,9 @@ def _acceleration(system: System, marker: int, c: int):
     return acc
 
 
-def _reaction(system: System, spec):
-    """Force [N] on body j of a joint, global axes: the multipliers of its dx, dy, dz rows."""
+def _reaction_row(system: System, spec) -> int:
+    """The active constraint row of the force [N] on body j of a joint, global axes: the
+    multiplier of its dx, dy or dz row."""
     start = 0
     for joint in system.joints:
         if joint.name == spec.joint:
@@ -300,8 +352,7 @@ def _reaction(system: System, spec):
     if active.size == 0:
         raise InputError("this reaction component was removed as a redundant constraint, so it "
                          "is not unique", field=spec.name, value=spec.joint)
-    k = int(active[0])
-    return lambda s: float(s.dynamics[1][k])
+    return int(active[0])
 
 
 def _stress(system: System, bld: _Builder, spec):
@@ -317,7 +368,6 @@ def _stress(system: System, bld: _Builder, spec):
     distance = {k: np.linalg.norm(red.stress[f"{k}_centres"] - at, axis=1) for k in kinds}
     kind = min(kinds, key=lambda k: distance[k].min())
     shapes = red.stress[f"{kind}_stress"][int(np.argmin(distance[kind]))]   # (2, 3, m)
-    if kind == "beam":      # largest |N/A| + |Mz cy/Iz| + |My cz/Iy| of the two ends
-        return lambda s: float(np.abs(shapes @ s.q.a[b]).sum(axis=1).max())
-    surface = 0 if spec.component == "top" else 1
-    return lambda s: float(von_mises((shapes[surface] @ s.q.a[b])[:, None])[0])
+    if kind == "beam":
+        return SensorPlan("beam_stress", body=b, data=shapes)
+    return SensorPlan("shell_stress", body=b, data=shapes[0 if spec.component == "top" else 1])

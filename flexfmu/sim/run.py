@@ -14,6 +14,7 @@ from ..integrate.generalized_alpha import GeneralizedAlpha
 from ..integrate.modal_exact import ModalExact
 from ..integrate.partitioned import PartitionedODE
 from ..scene import Scene
+from ..native.binding import EVENT_CONTROL, EVENT_RECORD
 from .compile import choose_method
 from .pid import DiscretePID
 from .plant import Plant, build_plant
@@ -76,57 +77,111 @@ def make_integrator(plant: Plant, solver=None):
                           atol=s.atol, max_step=s.max_step or np.inf, inputs=plant.inputs)
 
 
+def events(scene: Scene):
+    """The instants a run stops at (the output grid and the controller's), and for each
+    whether the controller samples there and whether it is an output instant."""
+    out_t = grid(scene.output.end_time, scene.output.interval)
+    ctrl = scene.controller
+    times = out_t if ctrl is None else np.union1d(out_t, grid(scene.output.end_time, ctrl.period))
+    control = np.array([ctrl is not None and _on_grid(t, ctrl.period) for t in times], bool)
+    record = np.array([_on_grid(t, scene.output.interval) for t in times], bool)
+    return times, control, record
+
+
 def simulate(scene: Scene, *, plant: Plant | None = None, progress: bool = False) -> Result:
-    """Run ``scene`` from its initial state to ``[output].end_time``."""
+    """Run ``scene`` from its initial state to ``[output].end_time``, in the native kernel
+    when the plant has one (``Plant.kernel``), else in Python."""
     if scene.output is None:
         raise InputError("the scene has no [output] table (end_time, interval)", where=scene.file,
                          field="output", value=None)
     plant = plant or build_plant(scene)
+    times, control, record = events(scene)
+    # disable=None: tqdm shows the bar on a terminal only
+    bar = tqdm(total=float(times[-1]), disable=None if progress else True, delay=1.0, unit="s",
+               bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s [{elapsed}<{remaining}]")
+    try:
+        run = _run_native if runs_native(plant, scene.solver) else _run_python
+        return run(scene, plant, times, control, record, bar)
+    finally:
+        bar.close()
+
+
+def runs_native(plant: Plant, solver) -> bool:
+    """Whether the native kernel runs ``plant`` under the settings ``solver`` (those of the
+    scene given to :func:`simulate`, which may differ from the plant's own)."""
+    return plant.kernel is not None and solver.kernel != "python" and \
+        choose_method(solver.method, plant.system) == "generalized_alpha"
+
+
+def _run_python(scene: Scene, plant: Plant, times, control, record, bar) -> Result:
     integ = make_integrator(plant, scene.solver)
-    out_t = grid(scene.output.end_time, scene.output.interval)
     ctrl = scene.controller
-    pid = None
-    events = out_t
-    if ctrl is not None:
-        pid = DiscretePID(ctrl.kp, ctrl.ki, ctrl.kd, ctrl.period, ctrl.reference)
-        events = np.union1d(out_t, grid(scene.output.end_time, ctrl.period))
-        sample_every = ctrl.period
+    pid = None if ctrl is None else DiscretePID(ctrl.kp, ctrl.ki, ctrl.kd, ctrl.period,
+                                                ctrl.reference)
     watch = DeformationWatch(plant.system)
-    record = {name: [] for name in plant.sensors}
+    values = {name: [] for name in plant.sensors}
     recorded_t = []
     drift = [0.0]
-    # disable=None: tqdm shows the bar on a terminal only
-    bar = tqdm(total=float(out_t[-1]), disable=None if progress else True, delay=1.0, unit="s",
-               bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s [{elapsed}<{remaining}]")
 
     def result():
-        return Result(scene.name, np.array(recorded_t), {k: np.array(v) for k, v in record.items()},
+        return Result(scene.name, np.array(recorded_t), {k: np.array(v) for k, v in values.items()},
                       tuple(plant.removed_constraints), max(drift))
 
-    for t in events:
+    for t, controls, records in zip(times, control, record):
         try:
             integ.advance_to(t)
         except SolverError as exc:
-            bar.close()
             raise SimulationFailed(f"{scene.file}: {exc}", result()) from None
         s = integ.state
         # one sample per instant: the controller's sensor, the outputs and the constraint
         # check share its marker states; input sensors see the controller's new value,
         # since the sample holds the live input dictionary
         sample = plant.sample(s.q, integ.system.full_velocities(s.q, s.w), integ.inputs, t)
-        if pid is not None and _on_grid(t, sample_every):
+        if controls:
             integ.inputs[ctrl.output] = pid.update(plant.sensors[ctrl.sensor](sample))
-        if _on_grid(t, scene.output.interval):
+        if records:
             watch.check(t, s.q)
             if plant.system.n_constraints:
                 phi, _ = plant.system.constraints(s.q, sample.states, t, integ.inputs)
                 drift.append(float(np.abs(phi).max()) if phi.size else 0.0)
             for name, fn in plant.sensors.items():
-                record[name].append(fn(sample))
+                values[name].append(fn(sample))
             recorded_t.append(t)
             bar.update(float(t) - bar.n)
-    bar.close()
     return result()
+
+
+CHUNK = 2000        # events per kernel call: the progress bar and Ctrl-C act between calls
+
+
+def _run_native(scene: Scene, plant: Plant, times, control, record, bar) -> Result:
+    """The same run in the native kernel: it steps, samples and closes the PID loop;
+    Python checks the deformation range on the recorded modal coordinates."""
+    instance = plant.kernel.instance()
+    s = scene.solver
+    instance.set_solver(s.step, s.rho_inf, s.newton_tol, s.tolerance, s.reuse_jacobian)
+    flags = np.where(control, EVENT_CONTROL, 0) | np.where(record, EVENT_RECORD, 0)
+    watch = DeformationWatch(plant.system)
+    rows, residuals, recorded_t = [], [0.0], []
+    failure = None
+    for start in range(0, times.size, CHUNK):
+        part = slice(start, start + CHUNK)
+        values, drift, modal, failure = instance.run_events(times[part], flags[part])
+        done = times[part][record[part]][:len(values)]
+        watch.check_rows(done, modal)
+        rows.append(values)
+        residuals.extend(drift)
+        recorded_t.extend(done)
+        if failure:
+            break
+        bar.update(float(times[part][-1]) - bar.n)
+    table = np.concatenate(rows) if rows else np.zeros((0, len(plant.sensors)))
+    result = Result(scene.name, np.array(recorded_t),
+                    {name: table[:, k].copy() for k, name in enumerate(plant.sensors)},
+                    tuple(plant.removed_constraints), max(residuals))
+    if failure:
+        raise SimulationFailed(f"{scene.file}: {failure}", result)
+    return result
 
 
 def _on_grid(t: float, interval: float) -> bool:

@@ -20,6 +20,7 @@ class DeformationWatch:
     its size (the diagonal of its node bounding box) and warns once per body."""
 
     def __init__(self, system: System, limit: float = LINEAR_RANGE):
+        self.all_bodies = system.bodies
         self.bodies = [(b, body) for b, body in enumerate(system.bodies) if body.n_modes]
         self.size = {b: float(np.linalg.norm(np.ptp(body.reduced.coords, axis=0)))
                      for b, body in self.bodies}
@@ -29,14 +30,31 @@ class DeformationWatch:
         self.limit = limit
         self.warned: set[int] = set()
 
+    def check_rows(self, times: np.ndarray, modal: np.ndarray) -> None:
+        """:meth:`check` for rows of modal coordinates (k, total modes, body by body), as
+        the native kernel records them: the cheap bound on all rows at once."""
+        offsets = np.cumsum([0] + [body.n_modes for body in self.all_bodies])
+        for b, body in self.bodies:
+            if b in self.warned:
+                continue
+            a = modal[:, offsets[b]:offsets[b + 1]]
+            for k in np.flatnonzero(np.abs(a) @ self.bound[b] > self.limit * self.size[b]):
+                self._check_body(float(times[k]), b, body, a[k])
+                if b in self.warned:
+                    break
+
     def check(self, t: float, q) -> None:
         for b, body in self.bodies:
             if b in self.warned or np.abs(q.a[b]) @ self.bound[b] <= self.limit * self.size[b]:
                 continue
-            deflection = float(np.linalg.norm(body.reduced.modes_t @ q.a[b], axis=1).max())
-            if deflection > self.limit * self.size[b]:
-                self.warned.add(b)
-                warnings.warn(DeformationWarning(
-                    f"body {body.name!r} at t = {t:.4g} s: nodal deflection {deflection:.3g} m "
-                    f"exceeds {self.limit:.0%} of its size {self.size[b]:.3g} m; linear FFRF "
-                    "(small deformation) results are no longer reliable"), stacklevel=3)
+            self._check_body(t, b, body, q.a[b])
+
+    def _check_body(self, t: float, b: int, body, a: np.ndarray) -> None:
+        """The exact largest nodal deflection of body b at modal coordinates a."""
+        deflection = float(np.linalg.norm(body.reduced.modes_t @ a, axis=1).max())
+        if deflection > self.limit * self.size[b]:
+            self.warned.add(b)
+            warnings.warn(DeformationWarning(
+                f"body {body.name!r} at t = {t:.4g} s: nodal deflection {deflection:.3g} m "
+                f"exceeds {self.limit:.0%} of its size {self.size[b]:.3g} m; linear FFRF "
+                "(small deformation) results are no longer reliable"), stacklevel=4)

@@ -1,0 +1,506 @@
+"""The native kernel against the Python path (the readable reference) on every scene, its
+plant image against corruption, its state round trip, and its C build under the sanitizers.
+
+Parity bound: Newton stops each step within newton_tol (1 + |h dq|) of the discrete
+solution (in q units) on both paths, so the two may differ by 2 newton_tol per step in the
+worst case; taking the same iterations, they differ by round-off only. The tests ask
+1e-9 of each signal's peak at the default newton_tol = 1e-10, and the same Newton
+iteration counts.
+"""
+
+import subprocess
+import threading
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexfmu.errors import InputError, SolverError
+from flexfmu.native.binding import SOURCES, NativePlant
+from flexfmu.scene import load_scene
+from flexfmu.sim.image import decode, encode, plant_image
+from flexfmu.sim.plant import build_plant
+from flexfmu.sim.run import events, make_integrator, simulate
+
+from conftest import SCENARIOS, scenario_variant
+
+SCENES = Path(__file__).parent / "scenes"
+HOST = Path(__file__).parent / "c_host" / "kernel_host.c"
+PARITY = 1e-9
+
+
+def with_solver(scene, **changes):
+    return replace(scene, solver=replace(scene.solver, **changes))
+
+
+def until(scene, end_time):
+    return replace(scene, output=replace(scene.output, end_time=end_time))
+
+
+def assert_parity(scene, bound=PARITY):
+    """simulate() in the kernel and in Python: every sensor within bound of its peak."""
+    native_plant = build_plant(with_solver(scene, kernel="native"))
+    assert native_plant.engine == "steps in the native kernel" or \
+        native_plant.engine.startswith("steps in the native kernel (")
+    native = simulate(scene, plant=native_plant)
+    python = simulate(with_solver(scene, kernel="python"))
+    assert native.values.keys() == python.values.keys()
+    assert np.array_equal(native.t, python.t)
+    for name, reference in python.values.items():
+        peak = max(np.abs(reference).max(), 1e-300)
+        assert np.abs(native.values[name] - reference).max() <= bound * peak, name
+    assert native.max_constraint_residual == pytest.approx(python.max_constraint_residual,
+                                                           rel=1e-3, abs=1e-13)
+    return native, python
+
+
+@pytest.mark.parametrize("name", ["pendulum_free.toml", "pendulum_torque.toml",
+                                  "pendulum_pid.toml"])
+def test_pendulum_scenes_match_the_python_path(name):
+    """P1 (3 s), P2 (5 s) and P3 (10 s, the PID closed inside the kernel) whole."""
+    assert_parity(load_scene(SCENARIOS / name))
+
+
+@pytest.mark.parametrize("name", ["beam_static.toml", "beam_harmonic.toml",
+                                  "plate_gravity.toml", "plate_gravity_harmonic.toml"])
+def test_structures_fixed_to_ground_by_generalized_alpha_match(name):
+    """B and S run exactly in Python (modal_exact); through generalized-alpha both paths
+    integrate the grounded modal body and its point loads alike."""
+    scene = until(load_scene(SCENARIOS / name), 0.05)
+    assert_parity(with_solver(scene, method="generalized_alpha"))
+
+
+def test_four_bar_with_a_redundant_loop_and_its_energy_matches():
+    assert_parity(until(load_scene(SCENES / "fourbar.toml"), 1.0))
+
+
+def test_spatial_chain_in_absolute_coordinates_matches():
+    """Ball joint, tilted hinge and slider; energy sensor."""
+    scene = until(load_scene(SCENES / "spatial_chain.toml"), 0.5)
+    assert_parity(with_solver(scene, coordinates="absolute"))
+
+
+def test_joint_coordinate_pendulum_matches_its_absolute_run_in_the_kernel(tmp_path):
+    """Python integrates the hinge in joint coordinates, the kernel as a constraint: the two
+    formulations take the same steps (to 1e-12 m, test_joint_coordinates), so they agree
+    within the parity bound too."""
+    path = scenario_variant(tmp_path, "pendulum_free.toml",
+                            ('interface = ["start", "end"]',
+                             'interface = ["start", "end"]\nframe = "start"'),
+                            ("end_time = 3.0", "end_time = 1.0"))
+    scene = load_scene(path)
+    assert "joint coordinates" in build_plant(with_solver(scene, kernel="python")).shortcuts[-1]
+    native, _ = assert_parity(scene)
+    assert "absolute coordinates" in build_plant(scene).engine
+
+
+def test_error_controlled_steps_match(tmp_path):
+    """Variable steps: the same accepted and rejected steps on both paths."""
+    scene = with_solver(until(load_scene(SCENARIOS / "pendulum_torque.toml"), 1.0),
+                        tolerance=1e-6, step=1e-2)
+    assert_parity(scene)
+
+
+SENSOR_SCENE = """
+[scene]
+name = "sensors"
+gravity = [0.0, -9.81, 0.0]
+
+[materials.steel]
+density = 7700.0
+youngs_modulus = 207e9
+poisson_ratio = 0.3
+
+[bodies.arm]
+type = "flexible"
+
+[bodies.arm.fe]
+mesh = "beam"
+material = "steel"
+start = [0.0, 0.0, 0.0]
+end = [1.0, 0.0, 0.0]
+elements = 10
+orientation = [0.0, 1.0, 0.0]
+section = { shape = "rectangle", height_y = 0.05, width_z = 0.02 }
+
+[bodies.arm.modes]
+interface = ["start", "end"]
+count = 3
+damping = { beta = 1e-4 }
+
+[bodies.slider]
+type = "rigid"
+mass = 2.0
+inertia = [0.01, 0.02, 0.03]
+position = [1.3, 0.0, 0.0]
+
+[[joints]]
+name = "drive"
+type = "revolute"
+body_i = "ground"
+body_j = "arm"
+at = [0.0, 0.0, 0.0]
+axis = [0.0, 0.0, 1.0]
+motion = { type = "sine", amplitude = 0.4, omega = 6.0, offset = 0.1 }
+
+[[joints]]
+name = "rail"
+type = "prismatic"
+body_i = "arm"
+body_j = "slider"
+at = [1.0, 0.0, 0.0]
+axis = [1.0, 0.0, 0.0]
+
+[[loads]]
+name = "spring"
+type = "spring_damper"
+body_i = "arm"
+at_i = [1.0, 0.0, 0.0]
+body_j = "slider"
+at_j = [1.3, 0.0, 0.0]
+stiffness = 2000.0
+damping = 5.0
+length = 0.25
+
+[[loads]]
+name = "push"
+type = "force"
+body = "slider"
+at = [1.3, 0.0, 0.0]
+direction = [0.0, 0.0, 1.0]
+signal = { type = "table", times = [0.0, 0.05, 0.1], values = [0.0, 30.0, 0.0] }
+
+[[loads]]
+name = "twist"
+type = "torque"
+body = "slider"
+at = [1.3, 0.0, 0.0]
+direction = [1.0, 0.0, 0.0]
+signal = { type = "step", value = 0.5, t0 = 0.02 }
+
+[[sensors]]
+name = "slider_vx"
+type = "velocity"
+body = "slider"
+at = [1.3, 0.0, 0.0]
+component = "x"
+
+[[sensors]]
+name = "slider_az"
+type = "acceleration"
+body = "slider"
+at = [1.3, 0.0, 0.0]
+component = "z"
+
+[[sensors]]
+name = "tip_uy"
+type = "displacement"
+body = "arm"
+at = [1.0, 0.0, 0.0]
+component = "y"
+
+[[sensors]]
+name = "tip_local_uy"
+type = "displacement"
+body = "arm"
+at = [1.0, 0.0, 0.0]
+component = "y"
+frame = "body"
+
+[[sensors]]
+name = "drive_angle"
+type = "joint_angle"
+joint = "drive"
+
+[[sensors]]
+name = "drive_rate"
+type = "joint_rate"
+joint = "drive"
+
+[[sensors]]
+name = "drive_fy"
+type = "reaction"
+joint = "drive"
+component = "y"
+
+[[sensors]]
+name = "mode_2"
+type = "modal"
+body = "arm"
+mode = 2
+
+[[sensors]]
+name = "root_stress"
+type = "stress"
+body = "arm"
+at = [0.05, 0.0, 0.0]
+
+[[sensors]]
+name = "kinetic"
+type = "energy"
+component = "kinetic"
+
+[[sensors]]
+name = "total"
+type = "energy"
+component = "total"
+
+[solver]
+step = 5e-4
+rho_inf = 0.8
+
+[output]
+end_time = 0.3
+interval = 5e-3
+"""
+
+
+def test_every_sensor_type_with_prescribed_motion_and_every_load_matches(tmp_path):
+    """A flexible arm driven by a prescribed sine angle, a slider on it on a spring-damper,
+    pushed by a table force and twisted by a step torque: velocity, acceleration, global
+    and body-axes displacement, joint angle and rate, reaction, modal, beam stress and
+    energy sensors."""
+    path = tmp_path / "sensors.toml"
+    path.write_text(SENSOR_SCENE)
+    native, python = assert_parity(load_scene(path))
+    assert np.abs(native.values["slider_az"]).max() > 1.0        # the loads act
+    assert np.abs(native.values["root_stress"]).max() > 1e5
+
+
+def test_shell_stress_sensor_matches(tmp_path):
+    path = scenario_variant(tmp_path, "plate_gravity.toml", ("end_time = 0.1", "end_time = 0.01"))
+    path.write_text(path.read_text() + '\n[[sensors]]\nname = "top"\ntype = "stress"\n'
+                    'body = "plate"\nat = [0.5, 0.5, 0.0]\nsurface = "top"\n')
+    assert_parity(with_solver(load_scene(path), method="generalized_alpha"))
+
+
+def test_p3_takes_the_same_newton_iterations_on_both_paths():
+    """The PID loop of P3 for 2 s, stepped by each path's integrator: the same steps and
+    iterations, and the tip within the parity bound at every sample."""
+    scene = until(load_scene(SCENARIOS / "pendulum_pid.toml"), 2.0)
+    plant = build_plant(scene)
+    times, control, record = events(scene)
+    instance = plant.kernel.instance()
+    values, _, _, failure = instance.run_events(times, control * 1 + record * 2)
+    assert failure is None
+    python = simulate(with_solver(scene, kernel="python"))
+    tip = plant.kernel.sensors.index("tip_y")
+    assert np.abs(values[:, tip] - python.values["tip_y"]).max() < PARITY * 0.125
+    integ = make_integrator(plant)
+    from flexfmu.sim.pid import DiscretePID
+    ctrl = scene.controller
+    pid = DiscretePID(ctrl.kp, ctrl.ki, ctrl.kd, ctrl.period, ctrl.reference)
+    for t in times:
+        integ.advance_to(t)
+        s = integ.state
+        integ.inputs["motor_torque"] = pid.update(plant.sensors["tip_y"](plant.sample(s.q, s.w, integ.inputs, t)))
+    counts = instance.counters
+    assert counts["steps"] == integ.n_steps == 2000
+    assert counts["iterations"] == integ.n_iterations
+    assert counts["factorizations"] == integ.n_factorizations
+
+
+def test_a_loose_newton_tolerance_stays_within_the_bound_it_sets():
+    """newton_tol = 1e-6: the paths may part by up to 2 newton_tol (1 + |h dq|) per step
+    (here 2e-6 m x 1000 steps at most); they stay far inside that."""
+    scene = with_solver(until(load_scene(SCENARIOS / "pendulum_free.toml"), 1.0), newton_tol=1e-6)
+    native = simulate(scene)
+    python = simulate(with_solver(scene, kernel="python"))
+    worst = np.abs(native.values["tip_y"] - python.values["tip_y"]).max()
+    assert worst <= 2e-6 * 1000
+
+
+# --- the instance: state, settings, inputs, threads ----------------------------------------
+
+@pytest.fixture(scope="module")
+def p3():
+    plant = build_plant(until(load_scene(SCENARIOS / "pendulum_pid.toml"), 1.0))
+    return plant
+
+
+def test_state_round_trip_is_bit_exact_and_moves_between_instances(p3):
+    a = p3.kernel.instance()
+    a.set_input("motor_torque", 1100.0)
+    a.advance_to(0.1)
+    saved = a.get_state()
+    a.set_input("motor_torque", 1200.0)
+    a.advance_to(0.2)
+    first = a.sensors()
+    b = p3.kernel.instance()                   # a fresh instance takes the saved state
+    b.set_state(saved)
+    b.set_input("motor_torque", 1200.0)
+    b.advance_to(0.2)
+    assert np.array_equal(first, b.sensors())
+    a.set_state(saved)                          # and the first rolls back to it (the saved
+    a.set_input("motor_torque", 1200.0)         # state holds the input as it was then)
+    a.advance_to(0.2)
+    assert np.array_equal(first, a.sensors())
+    assert np.array_equal(a.get_state(), b.get_state())
+
+
+def test_bad_state_settings_and_inputs_are_errors(p3):
+    instance = p3.kernel.instance()
+    state = instance.get_state()
+    with pytest.raises(InputError, match="state of 3 values"):
+        instance.set_state(state[:3])
+    broken = state.copy()
+    broken[5] = np.inf
+    with pytest.raises(InputError, match="not finite"):
+        instance.set_state(broken)
+    with pytest.raises(InputError, match="must be finite"):
+        instance.set_input("motor_torque", np.nan)
+    with pytest.raises(InputError, match="rho_inf"):
+        instance.set_solver(1e-3, 1.5, 1e-10)
+    with pytest.raises(InputError, match="step"):
+        instance.set_solver(0.0, 0.8, 1e-10)
+    with pytest.raises(InputError, match="end time"):
+        instance.advance_to(np.nan)
+
+
+def test_a_failed_step_is_an_error_and_leaves_the_last_good_state(p3):
+    instance = p3.kernel.instance()
+    instance.advance_to(0.01)
+    before = instance.get_state()
+    instance.set_input("motor_torque", 1e14)
+    with pytest.raises(SolverError, match="t = "):
+        instance.advance_to(0.05)
+    kept = slice(2, 2 + p3.kernel.n_positions + p3.system.n)          # q and w
+    after = instance.get_state()
+    assert after[0] == before[0] == 0.01 and np.array_equal(after[kept], before[kept])
+
+
+def test_instances_run_in_threads_alike(p3):
+    """No global state: two instances stepping at once in two threads give what one gives
+    alone (ctypes releases the interpreter lock during the calls)."""
+    alone = p3.kernel.instance()
+    alone.advance_to(0.5)
+    results = {}
+
+    def run(k):
+        instance = p3.kernel.instance()
+        instance.advance_to(0.5)
+        results[k] = instance.sensors()
+
+    threads = [threading.Thread(target=run, args=(k,)) for k in range(2)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert all(np.array_equal(results[k], alone.sensors()) for k in range(2))
+
+
+# --- the plant image ------------------------------------------------------------------------
+
+def corrupt(image: bytes, record: str, change) -> bytes:
+    """The image with one record changed and the checksum made right again, so that the
+    kernel's own checks must catch it."""
+    records = decode(image)
+    records = {k: (v if isinstance(v, bytes) else v.copy()) for k, v in records.items()}
+    records[record] = change(records[record])
+    return encode(records)
+
+
+def test_image_round_trips_through_decode(p3):
+    image = plant_image(p3)
+    assert encode(decode(image)) == image
+    assert NativePlant(image).sensors == list(p3.sensors)
+
+
+@pytest.mark.parametrize("damage, message", [
+    (lambda im: im[:len(im) // 2], "checksum mismatch"),
+    (lambda im: im[:10], "too short"),
+    (lambda im: im[:100] + bytes([im[100] ^ 1]) + im[101:], "checksum mismatch"),
+    (lambda im: b"NOTPLANT" + im[8:], "bad magic"),
+], ids=["truncated", "stub", "flipped bit", "magic"])
+def test_damaged_images_are_refused(p3, damage, message):
+    with pytest.raises(InputError, match=message):
+        NativePlant(damage(plant_image(p3)))
+
+
+def _set(index, value):
+    def change(array):
+        array[index] = value
+        return array
+    return change
+
+
+@pytest.mark.parametrize("record, change, message", [
+    ("marker_i", _set(0, 7), "marker body = 7 is outside"),
+    ("joint_i", _set(1, 99), "joint marker i = 99 is outside"),
+    ("body_f", _set(3, np.nan), "record body_f holds a non-finite value at item 3"),
+    ("body_f", lambda a: a[:-1], "record body_f holds"),
+    ("dims", _set(9, 0), "max_iterations = 0 is outside"),
+    ("solver", _set(1, 2.0), "solver settings out of range"),
+    ("active_rows", _set(0, 40), "active row = 40 is outside"),
+    ("sensor_i", _set(0, 42), "sensor kind = 42 is outside"),
+    ("controller_i", _set(0, 17), "controller sensor = 17 is outside"),
+    ("names", lambda b: b[:3], "fewer than"),
+], ids=["marker body", "joint marker", "NaN", "short record", "iterations", "rho_inf",
+        "active row", "sensor kind", "controller", "names"])
+def test_inconsistent_images_are_refused_with_the_field(p3, record, change, message):
+    with pytest.raises(InputError, match=message):
+        NativePlant(corrupt(plant_image(p3), record, change))
+
+
+def test_missing_record_and_other_version_are_refused(p3):
+    records = decode(plant_image(p3))
+    del records["gravity"]
+    with pytest.raises(InputError, match="record gravity is missing"):
+        NativePlant(encode(records))
+    image = bytearray(plant_image(p3))
+    image[8] = 9
+    import struct
+    import zlib
+    image[-8:] = struct.pack("<Q", zlib.crc32(bytes(image[:-8])))
+    with pytest.raises(InputError, match="unsupported format version 9"):
+        NativePlant(bytes(image))
+
+
+# --- the C build: warnings as errors, address and undefined-behaviour sanitizers -----------
+
+@pytest.fixture(scope="module")
+def sanitized_host(tmp_path_factory):
+    out = tmp_path_factory.mktemp("host") / "kernel_host"
+    command = ["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-g", "-O1",
+               "-fsanitize=address,undefined", "-fno-sanitize-recover=all", f"-I{SOURCES}",
+               *sorted(str(p) for p in SOURCES.glob("*.c")), str(HOST), "-lm", "-o", str(out)]
+    try:
+        subprocess.run(command, check=True, capture_output=True, text=True)
+    except FileNotFoundError:
+        pytest.skip("no C compiler (gcc) on this machine")
+    return out
+
+
+def run_host(host, *args):
+    return subprocess.run([str(host), *map(str, args)], capture_output=True, text=True,
+                          env={"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0",
+                               "UBSAN_OPTIONS": "print_stacktrace=1"}, timeout=600)
+
+
+def test_p3_in_the_sanitized_c_host_is_clean_and_matches(sanitized_host, tmp_path):
+    """The whole of P3 in C: two instances side by side and a state round trip at 5 s (the
+    host checks both bit for bit), no sanitizer report, and the same tip as Python."""
+    scene = load_scene(SCENARIOS / "pendulum_pid.toml")
+    image = tmp_path / "p3.img"
+    image.write_bytes(plant_image(build_plant(scene)))
+    out = tmp_path / "p3.csv"
+    run = run_host(sanitized_host, "run", image, 10.0, 1e-3, out)
+    assert run.returncode == 0, run.stderr
+    assert "Sanitizer" not in run.stderr and "runtime error" not in run.stderr
+    table = np.loadtxt(out, delimiter=",", skiprows=1)
+    python = simulate(with_solver(scene, kernel="python"))
+    assert np.abs(table[:, 2] - python.values["tip_y"]).max() < PARITY * 0.125
+
+
+def test_damaged_images_in_the_sanitized_c_host_are_errors(sanitized_host, tmp_path, p3):
+    image = plant_image(p3)
+    cases = {"truncated": image[:len(image) // 3], "empty": b"",
+             "bad index": corrupt(image, "joint_i", _set(2, -5)),
+             "huge count": corrupt(image, "dims", _set(0, 1 << 40))}
+    for name, data in cases.items():
+        path = tmp_path / f"{name.replace(' ', '_')}.img"
+        path.write_bytes(data)
+        run = run_host(sanitized_host, "check", path)
+        assert run.returncode == 1 and "plant image" in run.stderr, (name, run.stderr)
+        assert "Sanitizer" not in run.stderr and "runtime error" not in run.stderr, name
