@@ -19,6 +19,6 @@ class PlainLibrary(build_ext):
 
 setup(
     ext_modules=[Extension("flexfmu.native._kernel", sources=SOURCES, libraries=["m"],
-                           extra_compile_args=["-std=c99", "-O2", "-fvisibility=hidden"])],
+                           extra_compile_args=["-std=c99", "-O3", "-fvisibility=hidden"])],
     cmdclass={"build_ext": PlainLibrary},
 )

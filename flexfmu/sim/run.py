@@ -83,8 +83,8 @@ def events(scene: Scene):
     out_t = grid(scene.output.end_time, scene.output.interval)
     ctrl = scene.controller
     times = out_t if ctrl is None else np.union1d(out_t, grid(scene.output.end_time, ctrl.period))
-    control = np.array([ctrl is not None and _on_grid(t, ctrl.period) for t in times], bool)
-    record = np.array([_on_grid(t, scene.output.interval) for t in times], bool)
+    control = _on_grid(times, ctrl.period) if ctrl is not None else np.zeros(times.size, bool)
+    record = _on_grid(times, scene.output.interval)
     return times, control, record
 
 
@@ -184,6 +184,7 @@ def _run_native(scene: Scene, plant: Plant, times, control, record, bar) -> Resu
     return result
 
 
-def _on_grid(t: float, interval: float) -> bool:
-    k = round(t / interval)
-    return abs(t - k * interval) <= 1e-9 * max(interval, abs(t))
+def _on_grid(t: np.ndarray, interval: float) -> np.ndarray:
+    """Whether each instant is a multiple of ``interval`` (to 1e-9 relative)."""
+    k = np.round(t / interval)
+    return np.abs(t - k * interval) <= 1e-9 * np.maximum(interval, np.abs(t))

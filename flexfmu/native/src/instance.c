@@ -50,11 +50,12 @@ void fx_instance_free(fx_instance *in)
         }
     free(in->ms);
     double *buffers[] = {in->inputs, in->M, in->f, in->phi_all, in->J_all, in->phi, in->J,
-                         in->Meval, in->Jeval, in->Jplus, in->Jminus, in->res, in->rhs, in->Kmat,
-                         in->lu_matrix, in->dq, in->acc_part, in->dqh, in->qtmp, in->Jtmp,
-                         in->vtmp, in->vtmp2, in->Kstiff, in->Kdamp};
+                         in->Meval, in->Jeval, in->Jplus, in->Jminus, in->res, in->rhs, in->A,
+                         in->dq, in->acc_part, in->dqh, in->qtmp, in->Jtmp, in->vtmp, in->vtmp2,
+                         in->Kstiff, in->Kdamp};
     for (size_t k = 0; k < sizeof buffers / sizeof *buffers; ++k) free(buffers[k]);
-    free(in->pivots);
+    fx_saddle_free(&in->iteration);
+    fx_saddle_free(&in->index1);
     free(in);
 }
 
@@ -101,13 +102,12 @@ fx_status fx_instance_new(const fx_plant *p, fx_instance **out, char *message, s
         {&in->inputs, (size_t)p->n_inputs}, {&in->M, n * n}, {&in->f, n},
         {&in->phi_all, (size_t)p->n_rows}, {&in->J_all, (size_t)p->n_rows * n}, {&in->phi, nc},
         {&in->J, nc * n}, {&in->Meval, n * n}, {&in->Jeval, nc * n}, {&in->Jplus, nc * n},
-        {&in->Jminus, nc * n}, {&in->res, n}, {&in->rhs, N}, {&in->Kmat, N * N},
-        {&in->lu_matrix, N * N}, {&in->dq, n}, {&in->acc_part, n}, {&in->dqh, n},
+        {&in->Jminus, nc * n}, {&in->res, n}, {&in->rhs, N}, {&in->A, n * n}, {&in->dq, n}, {&in->acc_part, n}, {&in->dqh, n},
         {&in->qtmp, in->q_size}, {&in->Jtmp, 3 * n}, {&in->vtmp, 3 * (size_t)max_m},
         {&in->vtmp2, 12 * (size_t)max_m}, {&in->Kstiff, n}, {&in->Kdamp, n * n}};
     for (size_t k = 0; k < sizeof buffers / sizeof *buffers && ok; ++k)
         ok = (*buffers[k].slot = calloc(buffers[k].count + 1, sizeof(double))) != NULL;
-    if (ok) ok = (in->pivots = calloc(2 * N + 1, sizeof(int))) != NULL;
+    if (ok) ok = !fx_saddle_init(&in->iteration, p) && !fx_saddle_init(&in->index1, p);
     if (ok) ok = (in->ms = calloc((size_t)p->n_markers + 1, sizeof *in->ms)) != NULL;
     if (ok) in->n_ms = p->n_markers;
     for (int k = 0; ok && k < p->n_markers; ++k) {

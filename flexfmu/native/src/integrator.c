@@ -28,22 +28,14 @@ void fx_set_coefficients(fx_instance *in)
     in->beta = 0.25 * (in->gamma + 0.5) * (in->gamma + 0.5);
 }
 
-/* solve_index1: [[M, J^T], [J, 0]] [x; y] = [f; g] in the instance's jump matrix; the
- * solution overwrites rhs (n + nc). */
+/* solve_index1: [[M, J^T], [J, 0]] [x; y] = [f; g]; the solution overwrites rhs (n + nc). */
 static fx_status solve_index1(fx_instance *in, const double *M, const double *J, double *rhs,
                               double t)
 {
-    const fx_plant *p = in->plant;
-    int n = p->n, nc = p->n_active, N = n + nc;
-    double *K = in->lu_matrix;
-    memset(K, 0, (size_t)N * N * sizeof(double));
-    for (int i = 0; i < n; ++i) memcpy(K + (size_t)i * N, M + (size_t)i * n, (size_t)n * sizeof(double));
-    for (int r = 0; r < nc; ++r)
-        for (int c = 0; c < n; ++c) K[(size_t)(n + r) * N + c] = K[(size_t)c * N + n + r] = J[(size_t)r * n + c];
-    if (fx_lu_factor(K, N, in->pivots + N))
+    if (fx_saddle_factor(&in->index1, M, J))
         return fx_fail(in, FX_ERROR_SOLVER, "t = %.6g s: singular [[M, J^T], [J, 0]]: redundant "
                        "constraints or a body without mass", t);
-    fx_lu_solve(K, N, in->pivots + N, rhs);
+    fx_saddle_solve(&in->index1, rhs);
     return FX_OK;
 }
 
@@ -123,24 +115,23 @@ static fx_status input_jump(fx_instance *in)
 }
 
 /* GeneralizedAlpha._factorize: the scaled iteration matrix
- * [[M + gamma'/beta' D + K/beta', Phi_q^T], [Phi_q, 0]], LU in place. */
+ * [[M + gamma'/beta' D + K/beta', Phi_q^T], [Phi_q, 0]], factored by bodies. */
 static fx_status factorize(fx_instance *in, const double *M, const double *J, double h,
                            double bprime)
 {
     const fx_plant *p = in->plant;
-    int n = p->n, nc = p->n_active, N = n + nc;
-    double gprime = in->gamma / (h * in->beta), *K = in->Kmat;
-    for (int i = 0; i < n; ++i) {
-        double *row = K + (size_t)i * N;
-        for (int c = 0; c < n; ++c)
-            row[c] = M[(size_t)i * n + c] + (gprime / bprime) * in->Kdamp[(size_t)i * n + c];
-        row[i] += in->Kstiff[i] / bprime;
+    int n = p->n;
+    double c = (in->gamma / (h * in->beta)) / bprime;
+    for (int b = 0; b < p->n_bodies; ++b) {          /* only the bodies' blocks are read */
+        int o = p->bodies[b].offset, nb = p->bodies[b].n_dof;
+        for (int i = o; i < o + nb; ++i) {
+            for (int j = o; j < o + nb; ++j)
+                in->A[(size_t)i * n + j] = M[(size_t)i * n + j] + c * in->Kdamp[(size_t)i * n + j];
+            in->A[(size_t)i * n + i] += in->Kstiff[i] / bprime;
+        }
     }
-    for (int r = 0; r < nc; ++r)
-        for (int c = 0; c < n; ++c) K[(size_t)(n + r) * N + c] = K[(size_t)c * N + n + r] = J[(size_t)r * n + c];
-    for (int r = 0; r < nc; ++r) memset(K + (size_t)(n + r) * N + n, 0, (size_t)nc * sizeof(double));
     in->counters.factorizations++;
-    if (fx_lu_factor(K, N, in->pivots)) {
+    if (fx_saddle_factor(&in->iteration, in->A, J)) {
         in->lu_valid = 0;
         return fx_fail(in, FX_ERROR_SOLVER, "singular iteration matrix at h = %.3g s (redundant "
                        "or inconsistent constraints)", h);
@@ -155,7 +146,7 @@ static fx_status factorize(fx_instance *in, const double *M, const double *J, do
 static fx_status attempt(fx_instance *in, double h, double *err)
 {
     const fx_plant *p = in->plant;
-    int n = p->n, nc = p->n_active, N = n + nc;
+    int n = p->n, nc = p->n_active;
     const fx_state *s = &in->state;
     fx_state *tr = &in->trial;
     double am = in->am, af = in->af, gamma = in->gamma, beta = in->beta;
@@ -188,13 +179,19 @@ static fx_status attempt(fx_instance *in, double h, double *err)
         fx_mass_and_forces(in, tr->q_eval, w, t1, in->inputs, M, in->f);
         fx_constraints(in, t1, in->inputs, in->phi, J);
         double check = 0;
-        for (int i = 0; i < n; ++i) {
-            double r = -in->f[i];
-            for (int c = 0; c < n; ++c) r += M[(size_t)i * n + c] * w_dot[c];
-            for (int k = 0; k < nc; ++k) r += J[(size_t)k * n + i] * lam[k];
-            in->res[i] = r;
-            check += r;
+        for (int b = 0; b < p->n_bodies; ++b) {     /* M w_dot - f + J^T lambda; M by blocks */
+            int o = p->bodies[b].offset, nb = p->bodies[b].n_dof;
+            for (int i = o; i < o + nb; ++i) {
+                double r = -in->f[i];
+                for (int c = o; c < o + nb; ++c) r += M[(size_t)i * n + c] * w_dot[c];
+                in->res[i] = r;
+            }
         }
+        for (int k = 0; k < nc; ++k) {
+            const double *Jk = J + (size_t)k * n;
+            for (int i = 0; i < n; ++i) in->res[i] += Jk[i] * lam[k];
+        }
+        for (int i = 0; i < n; ++i) check += in->res[i];
         for (int k = 0; k < nc; ++k) check += in->phi[k];
         if (!isfinite(check)) { in->lu_valid = 0; return fx_fail(in, FX_ERROR_SOLVER, "t = %.6g s: non-finite residual in Newton iteration %d", t1, it); }
         if (!in->lu_valid || in->lu_h != h) {
@@ -203,7 +200,7 @@ static fx_status attempt(fx_instance *in, double h, double *err)
         }
         for (int i = 0; i < n; ++i) rhs[i] = -(in->res[i] / bprime);
         for (int k = 0; k < nc; ++k) rhs[n + k] = -in->phi[k];
-        fx_lu_solve(in->Kmat, N, in->pivots, rhs);
+        fx_saddle_solve(&in->iteration, rhs);
         in->counters.iterations++;
         for (int i = 0; i < n; ++i) dq[i] += rhs[i] / h;
         for (int k = 0; k < nc; ++k) lam[k] += bprime * rhs[n + k];

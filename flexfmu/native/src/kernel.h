@@ -75,6 +75,16 @@ struct fx_plant {
     double *frame_rate_storage;
 };
 
+/* A factored saddle-point matrix [[A, J^T], [J, 0]], A block-diagonal by bodies (saddle.c). */
+typedef struct {
+    const fx_plant *p;
+    double *L;              /* the bodies' Cholesky factors U_b = L_b^T, packed block after block */
+    double *W;              /* per body (L_b^-1 J_b^T)^T over the rows that touch it, packed */
+    double *S;              /* Cholesky factor of J A^-1 J^T (nc, nc) */
+    int *rows, *n_rows;     /* per body the constraint rows that touch it, and how many */
+    double *u;              /* scratch (n + nc) */
+} fx_saddle;
+
 /* Positions: per body r (3), A (9), a (m), packed in one array of q_size. */
 typedef struct {
     double p[3], C[9];      /* global position and axes (columns) */
@@ -114,10 +124,10 @@ struct fx_instance {
     double *Meval, *Jeval;  /* M and Phi_q of the last Newton iterate (the input jump's) */
     double *Jplus, *Jminus; /* Phi_q at q moved by +-eps w (J_dot w at the start) */
     double *res, *rhs;      /* (n,), (n + nc,) */
-    double *Kmat;           /* LU factors of the iteration matrix (n + nc)^2 */
-    double *lu_matrix;      /* LU factors of the index-1 matrix (n + nc)^2 */
-    int *pivots;            /* 2 (n + nc): iteration matrix, index-1 matrix */
-    int lu_valid;           /* Kmat holds the factors for the step lu_h */
+    double *A;              /* the iteration matrix's (1, 1) block M + gamma'/beta' D + K/beta' */
+    fx_saddle iteration;    /* the Newton iteration matrix, factored */
+    fx_saddle index1;       /* [[M, J^T], [J, 0]] of an index-1 solve, factored */
+    int lu_valid;           /* iteration holds the factors for the step lu_h */
     double lu_h;
     int eval_valid;         /* Meval, Jeval belong to state.q_eval (or q) */
     double *dq, *acc_part, *dqh, *qtmp;
@@ -126,9 +136,13 @@ struct fx_instance {
     double *Kstiff, *Kdamp; /* modal stiffness (n,) and damping (n, n) on the modal rows */
 };
 
+/* saddle.c */
+fx_status fx_saddle_init(fx_saddle *s, const fx_plant *p);
+void fx_saddle_free(fx_saddle *s);
+int fx_saddle_factor(fx_saddle *s, const double *A, const double *J);
+void fx_saddle_solve(const fx_saddle *s, double *rhs);
+
 /* linalg.c */
-int fx_lu_factor(double *a, int n, int *pivots);
-void fx_lu_solve(const double *lu, int n, const int *pivots, double *b);
 void fx_expm_so3(const double *theta, double *R);
 void fx_skew(const double *v, double *S);
 void fx_cross(const double *a, const double *b, double *out);

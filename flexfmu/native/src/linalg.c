@@ -1,49 +1,7 @@
-/* Small dense linear algebra: LU with partial pivoting (as LAPACK getrf/getrs) and 3 x 3
- * rotation helpers (flexfmu/mbs/rotations.py). */
+/* 3 x 3 rotation helpers (flexfmu/mbs/rotations.py). */
 #include <math.h>
 
 #include "kernel.h"
-
-/* In-place LU of the n x n row-major a with row pivoting; returns 0, or 1 if singular. */
-int fx_lu_factor(double *a, int n, int *pivots)
-{
-    for (int k = 0; k < n; ++k) {
-        int p = k;
-        double best = fabs(a[k * n + k]);
-        for (int i = k + 1; i < n; ++i)
-            if (fabs(a[i * n + k]) > best) { best = fabs(a[i * n + k]); p = i; }
-        pivots[k] = p;
-        if (best == 0.0) return 1;
-        if (p != k)
-            for (int j = 0; j < n; ++j) { double t = a[k * n + j]; a[k * n + j] = a[p * n + j]; a[p * n + j] = t; }
-        double inv = 1.0 / a[k * n + k];
-        for (int i = k + 1; i < n; ++i) {
-            double l = a[i * n + k] * inv;
-            a[i * n + k] = l;
-            if (l == 0.0) continue;
-            double *ri = a + i * n, *rk = a + k * n;
-            for (int j = k + 1; j < n; ++j) ri[j] -= l * rk[j];
-        }
-    }
-    return 0;
-}
-
-/* Solve with the factors of fx_lu_factor; b (n,) is overwritten by the solution. */
-void fx_lu_solve(const double *lu, int n, const int *pivots, double *b)
-{
-    for (int k = 0; k < n; ++k)
-        if (pivots[k] != k) { double t = b[k]; b[k] = b[pivots[k]]; b[pivots[k]] = t; }
-    for (int i = 0; i < n; ++i) {
-        double s = b[i];
-        for (int j = 0; j < i; ++j) s -= lu[i * n + j] * b[j];
-        b[i] = s;
-    }
-    for (int i = n - 1; i >= 0; --i) {
-        double s = b[i];
-        for (int j = i + 1; j < n; ++j) s -= lu[i * n + j] * b[j];
-        b[i] = s / lu[i * n + i];
-    }
-}
 
 void fx_skew(const double *v, double *S)
 {

@@ -88,12 +88,12 @@ void fx_evaluate_marker(fx_instance *in, const double *q, int k)
                 s->Jr[i * nb + o + l] = jr;
             }
         for (int c = 0; c < 3; ++c)
-            for (int i = 0; i < 3; ++i)
-                for (int l = 0; l < m; ++l) {
-                    double v = 0;
-                    for (int j = 0; j < 3; ++j) v += A[i * 3 + j] * mk->frame_rates[(c * 3 + j) * m + l];
-                    s->Ju[(c * 3 + i) * nb + o + l] = v;
-                }
+            for (int i = 0; i < 3; ++i) {
+                double *out = s->Ju + (c * 3 + i) * nb + o;
+                const double *f0 = mk->frame_rates + (c * 3) * m, *f1 = f0 + m, *f2 = f1 + m;
+                double a0 = A[i * 3], a1 = A[i * 3 + 1], a2 = A[i * 3 + 2];
+                for (int l = 0; l < m; ++l) out[l] = a0 * f0[l] + a1 * f1[l] + a2 * f2[l];
+            }
     }
     if (!body->grounded) {
         double S[9], AS[9];
@@ -180,16 +180,18 @@ static void body_blocks(const fx_body *B, const double *a, double *Mvw, double *
     int m = B->n_modes;
     for (int e = 0; e < 9; ++e) { Mvw[e] = B->A0[e]; J[e] = B->J0[e]; }
     for (int e = 0; e < 3 * m; ++e) Mwa[e] = B->Sr[e];
-    for (int l = 0; l < m; ++l)
+    memcpy(dJ, B->Bq, (size_t)9 * m * sizeof(double));      /* dJ = B + sum_k a_k C_k */
+    for (int k = 0; k < m; ++k) {
+        const double *Ck = B->Cq + (size_t)k * m * 9, *Dk = B->Dq + (size_t)k * 3 * m;
+        double ak = a[k];
+        for (int e = 0; e < 9 * m; ++e) dJ[e] += ak * Ck[e];
+        for (int e = 0; e < 3 * m; ++e) Mwa[e] += ak * Dk[e];
+    }
+    for (int l = 0; l < m; ++l)                                /* J = J0 + sum_l a_l (B_l + C(a)_l / 2) */
         for (int e = 0; e < 9; ++e) {
-            double quad = 0;
-            for (int k = 0; k < m; ++k) quad += a[k] * B->Cq[k * m * 9 + l * 9 + e];
-            dJ[l * 9 + e] = B->Bq[l * 9 + e] + quad;
-            J[e] += a[l] * (B->Bq[l * 9 + e] + 0.5 * quad);
+            J[e] += a[l] * (0.5 * (B->Bq[l * 9 + e] + dJ[l * 9 + e]));
             Mvw[e] += a[l] * B->Aq[l * 9 + e];
         }
-    for (int k = 0; k < m; ++k)
-        for (int e = 0; e < 3 * m; ++e) Mwa[e] += a[k] * B->Dq[k * 3 * m + e];
 }
 
 /* BodyModel.mass_matrix, inertia_forces, gravity_forces and elastic_forces of one body,
