@@ -6,7 +6,7 @@ from pathlib import Path
 
 from flexfmu.errors import FlexfmuError
 
-from .build import build_fmu
+from .build import RUNTIMES, build_fmu
 
 
 def main(argv=None) -> int:
@@ -15,12 +15,19 @@ def main(argv=None) -> int:
                                             "scene (its inputs in, its sensors out).")
     p.add_argument("scenario", type=Path, help="scenario file (.toml)")
     p.add_argument("-o", "--output", type=Path, required=True, help="FMU file to write (.fmu)")
+    p.add_argument("--runtime", choices=RUNTIMES, default="native",
+                   help="native (default): the compiled kernel, no dependency beyond the C "
+                        "runtime; python: flexfmu's Python code inside the FMU (pythonfmu), "
+                        "for scenes the kernel does not cover")
     args = p.parse_args(argv)
+    notes = []
     try:
-        path = build_fmu(args.scenario, args.output)
+        path = build_fmu(args.scenario, args.output, runtime=args.runtime, notes=notes)
     except FlexfmuError as exc:
         print(f"fmu_build: error: {exc}", file=sys.stderr)
         return 2
+    for note in notes:
+        print(f"note: {note}")
     print(f"wrote {path}")
     return 0
 

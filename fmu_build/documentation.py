@@ -25,7 +25,47 @@ def _shortcuts(plant) -> str:
     return f"<p>Simplified exactly before integration:</p><ul>{items}</ul>\n"
 
 
-def write_documentation(folder: Path, scene, plant, spec: dict, ident: str) -> Path:
+def _notes(notes) -> str:
+    items = "".join(f"<li>{html.escape(s)}</li>" for s in notes)
+    return f"<p>How this FMU runs the plant:</p><ul>{items}</ul>\n" if items else ""
+
+
+def _running(runtime: str, v: dict, ident: str) -> str:
+    """The validity range and what the FMU needs to run, for its runtime."""
+    e = html.escape
+    validity = """<p>Linear floating-frame theory: deformations small against the body size (the
+in-process runs warn past 10&nbsp;%); frequencies above the highest retained mode are not
+represented. A step that cannot be solved (an extreme input) returns fmi2Discard with the
+reason in the log, and the FMU stays at the last communication point. """
+    if runtime == "native":
+        return validity + f"""A NaN or infinite input is refused when set (fmi2Warning) and
+the next steps return fmi2Discard until a finite value is set; misuse of the FMI calls
+(a call not allowed in the FMU's state, setting an output or a parameter after
+initialization) returns fmi2Error with a sentence in the log.</p>
+<h2>Running it</h2>
+<p>Platform: linux64; the binary needs only the C runtime (libc, libm). The plant is
+<code>resources/plant.img</code> (flexfmu plant image, format version 1).
+<code>sources/</code> holds the whole of it in C99 (the kernel and the FMI 2.0 wrapper, no
+other dependency): on another platform compile it into
+<code>binaries/&lt;platform&gt;/{e(ident)}</code>, e.g. <code>cc -std=c99 -O3 -shared -fPIC
+sources/*.c -o {e(ident)}.so -lm</code> (the same flags give the same numbers).</p>
+"""
+    return validity + f"""NaN or infinite inputs are logged and the step answers
+fmi2Discard.</p>
+<h2>Running it</h2>
+<p>Platform: linux64. The FMU needs Python {e(v['Python'].rsplit('.', 1)[0])} as a shared
+library (libpython{e(v['Python'].rsplit('.', 1)[0])}.so.1.0, found at the build's path or on
+the library path) with these packages importable (built against):
+{e(', '.join(f'{k} {v[k]}' for k in REQUIRED))}. It carries its own copy of flexfmu,
+pythonfmu's slave classes and its reduced bodies; no FE data is needed. Its binary loads in
+Python hosts (fmpy) and in hosts that are not Python (OpenModelica, Simulink, Dymola, C)
+without further set-up; there it starts the interpreter itself (set PYTHONHOME to point it at
+another Python installation) and adds the build's site-packages to sys.path.</p>
+"""
+
+
+def write_documentation(folder: Path, scene, plant, spec: dict, ident: str, *,
+                        runtime: str, notes=()) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     e = html.escape
     rows = lambda cells: "".join(f"<tr>{''.join(f'<td>{e(str(c))}</td>' for c in r)}</tr>" for r in cells)
@@ -50,7 +90,7 @@ def write_documentation(folder: Path, scene, plant, spec: dict, ident: str) -> P
 orthonormalised Craig-Bampton modes in the floating frame of reference, joints as
 constraints with Lagrange multipliers, integrated by generalized-alpha (index 3) inside each
 communication step. Gravity {e(str(list(scene.gravity)))} m/s<sup>2</sup>.</p>
-{_shortcuts(plant)}<h2>Bodies</h2>
+{_notes(notes)}{_shortcuts(plant)}<h2>Bodies</h2>
 <table border="1"><tr><th>body</th><th>kind</th><th>natural frequencies of the body on its own, retained modes [Hz]</th>
 <th>modal damping ratios</th><th>mass [kg]</th></tr>{rows(bodies)}</table>
 <h2>Variables</h2>
@@ -59,20 +99,7 @@ communication step. Gravity {e(str(list(scene.gravity)))} m/s<sup>2</sup>.</p>
 <p>Outputs depend on the state only (no direct feedthrough). Inputs are held constant over
 each communication step (zero-order hold).</p>
 <h2>Validity</h2>
-<p>Linear floating-frame theory: deformations small against the body size (the FMU logs a
-warning past 10&nbsp;%); frequencies above the highest retained mode are not represented.
-A step that cannot be solved (an extreme input) returns fmi2Discard with the reason in the
-log; NaN or infinite inputs return fmi2Error.</p>
-<h2>Running it</h2>
-<p>Platform: linux64. The FMU needs Python {e(v['Python'].rsplit('.', 1)[0])} as a shared
-library (libpython{e(v['Python'].rsplit('.', 1)[0])}.so.1.0, found at the build's path or on
-the library path) with these packages importable (built against):
-{e(', '.join(f'{k} {v[k]}' for k in REQUIRED))}. It carries its own copy of flexfmu,
-pythonfmu's slave classes and its reduced bodies; no FE data is needed. Its binary loads in
-Python hosts (fmpy) and in hosts that are not Python (OpenModelica, Simulink, Dymola, C)
-without further set-up; there it starts the interpreter itself (set PYTHONHOME to point it at
-another Python installation) and adds the build's site-packages to sys.path.</p>
-<pre>
+{_running(runtime, v, ident)}<pre>
 from fmpy import simulate_fmu
 result = simulate_fmu("{e(ident)}.fmu", stop_time=10.0, output_interval=1e-3)
 </pre>

@@ -5,6 +5,11 @@ from __future__ import annotations
 from flexfmu.mbs.signals import Input
 from flexfmu.scene import Scene
 
+# SI base-unit exponents of the units the FMU uses (FMI 2.0 UnitDefinitions)
+BASE_UNITS = {"m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2},
+              "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "N": {"kg": 1, "m": 1, "s": -2},
+              "N.m": {"kg": 1, "m": 2, "s": -2}, "Pa": {"kg": 1, "m": -1, "s": -2},
+              "J": {"kg": 1, "m": 2, "s": -2}, "s": {"s": 1}}
 SENSOR_UNITS = {"position": "m", "displacement": "m", "velocity": "m/s",
                 "acceleration": "m/s2", "joint_angle": "rad", "joint_rate": "rad/s",
                 "reaction": "N", "stress": "Pa", "energy": "J", "modal": ""}
@@ -31,8 +36,8 @@ def interface(scene: Scene, bodies: dict) -> dict:
               for k, v in scene.inputs.items()]
     outputs = []
     for s in scene.sensors:
-        if s.kind == "input" and s.signal in scene.inputs:
-            continue                      # the input variable itself shows that value
+        if s.name in scene.inputs:
+            continue                      # the input variable of that name shows its value
         unit = units.get(s.signal, "") if s.kind == "input" else SENSOR_UNITS[s.kind]
         where = f" of {s.where.body} at {list(s.where.at)}" if s.where is not None else ""
         detail = f" {s.component}" if s.component else ""

@@ -27,12 +27,7 @@ from flexfmu.scene import load_scene
 from flexfmu.sim.plant import build_plant
 from flexfmu.integrate.generalized_alpha import GeneralizedAlpha, IntegratorState
 
-# SI base-unit exponents for the units the FMU uses (FMI 2.0 UnitDefinitions)
-BASE_UNITS = {"m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2},
-              "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "N": {"kg": 1, "m": 1, "s": -2},
-              "N.m": {"kg": 1, "m": 2, "s": -2}, "Pa": {"kg": 1, "m": -1, "s": -2},
-              "J": {"kg": 1, "m": 2, "s": -2}, "s": {"s": 1}}
-
+from .interface import BASE_UNITS
 
 class FlexfmuSlave(Fmi2Slave):
     """Base of the generated model class (whose name is the FMU's model identifier)."""

@@ -1,11 +1,12 @@
-"""The pendulum plant as an FMU, driven by fmpy and by a C host, against the in-process
-solver."""
+"""The pendulum plant as an FMU (native runtime, and the Python runtime where it differs),
+driven by fmpy and by a C host, against the in-process solver."""
 
 import shutil
 import subprocess
 import sys
 import zipfile
 from pathlib import Path
+from xml.etree import ElementTree
 
 import numpy as np
 import pytest
@@ -20,14 +21,27 @@ from flexfmu.scene import load_scene
 from flexfmu.sim.plant import build_plant
 from flexfmu.sim.run import make_integrator, simulate
 from fmu_build.build import build_fmu
+from fmu_build.native_fmu import CFLAGS
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "examples"))
 from pid_with_fmpy import closed_loop  # noqa: E402
 
 
+FMI_HEADERS = Path(fmpy.__file__).parent / "c-code"
+SANITIZERS = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all"]
+
+
 @pytest.fixture(scope="module")
-def fmu(tmp_path_factory):
+def compiler():
+    found = shutil.which("cc") or shutil.which("gcc")
+    if found is None:
+        pytest.skip("no C compiler (cc or gcc) on this machine: FMUs cannot be built")
+    return found
+
+
+@pytest.fixture(scope="module")
+def fmu(tmp_path_factory, compiler):
     return str(build_fmu(SCENARIOS / "pendulum_free.toml",
                          tmp_path_factory.mktemp("fmu") / "pendulum.fmu"))
 
@@ -79,13 +93,30 @@ def test_model_description(fmu):
     assert v["solver_step"].causality == "parameter" and v["solver_step"].unit == "s"
     assert all(x.description for x in md.modelVariables)
     assert md.defaultExperiment.stopTime == "3.0"
+    # no direct feedthrough: the outputs depend on no input
+    assert all(u.dependencies == [] for u in md.outputs)
     with zipfile.ZipFile(fmu) as z:
         page = z.read("documentation/index.html").decode()
         names = z.namelist()
-    assert "9.25, 28.61" in page and "lumped into" in page
-    assert "numpy" in page and "motor_torque" in page and "fmi2Discard" in page
-    assert "resources/plant/pendulum.npz" in names and "resources/flexfmu/fe/beam.py" in names
+        xml = ElementTree.fromstring(z.read("modelDescription.xml"))
+    assert "9.25, 28.61" in page and "lumped into" in page and "native kernel" in page
+    assert "motor_torque" in page and "fmi2Discard" in page and "sources/" in page
+    assert "resources/plant.img" in names
     assert [n for n in names if n.startswith("binaries/")] == ["binaries/linux64/pendulum_free.so"]
+    listed = [f.get("name") for f in xml.iter("File")]
+    assert set(listed) == {n[len("sources/"):] for n in names
+                           if n.startswith("sources/") and n.endswith(".c")}
+    assert "fmi2_kernel.c" in listed and "integrator.c" in listed
+
+
+def test_the_binary_needs_only_the_c_runtime(unzipped):
+    """No libpython, no run path of this machine: what readelf -d lists is libc and libm."""
+    binary = Path(unzipped) / "binaries" / "linux64" / "pendulum_free.so"
+    dynamic = subprocess.run(["readelf", "-d", str(binary)], capture_output=True, text=True,
+                             check=True).stdout
+    needed = [line.split("[")[1].rstrip("]") for line in dynamic.splitlines() if "(NEEDED)" in line]
+    assert sorted(needed) == ["libc.so.6", "libm.so.6"]
+    assert "RPATH" not in dynamic and "RUNPATH" not in dynamic
 
 
 def test_closed_pid_loop_matches_the_in_process_solver(fmu, pid_reference):
@@ -193,21 +224,81 @@ def test_reset_starts_over(unzipped):
     close(s)
 
 
-def test_a_host_that_is_not_python(unzipped, pid_reference, tmp_path):
-    """A C program (compiled here against fmpy's FMI 2.0 headers) dlopens the FMU binary
-    and closes the P3 loop, with no LD_PRELOAD and an empty environment."""
-    compiler = shutil.which("cc") or shutil.which("gcc")
-    host = tmp_path / "pid_host"
-    subprocess.run([compiler, "-O2", f"-I{Path(fmpy.__file__).parent / 'c-code'}",
-                    str(ROOT / "tests" / "c_host" / "pid_host.c"), "-o", str(host), "-ldl"],
-                   check=True)
-    model = read_model_description(unzipped).coSimulation.modelIdentifier
-    proc = subprocess.run([str(host), unzipped, model, "10.0"], capture_output=True, text=True,
-                          env={"PATH": "/usr/bin:/bin"}, timeout=600)
+def fmi_host(compiler, folder: Path, *flags) -> Path:
+    """tests/c_host/fmi_host.c compiled against fmpy's FMI 2.0 headers."""
+    host = folder / "fmi_host"
+    subprocess.run([compiler, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", *flags,
+                    f"-I{FMI_HEADERS}", str(ROOT / "tests" / "c_host" / "fmi_host.c"),
+                    "-o", str(host), "-ldl", "-lm"], check=True)
+    return host
+
+
+def run_host(host, mode, unzipped, *extra):
+    md = read_model_description(unzipped)
+    return subprocess.run([str(host), mode, str(unzipped), md.coSimulation.modelIdentifier,
+                           md.guid, *map(str, extra)], capture_output=True, text=True,
+                          env={"PATH": "/usr/bin:/bin", "ASAN_OPTIONS": "detect_leaks=1"},
+                          timeout=600)
+
+
+def test_a_host_that_is_not_python(unzipped, pid_reference, tmp_path, compiler):
+    """A C program dlopens the FMU binary and closes the P3 loop, with no LD_PRELOAD and
+    an empty environment."""
+    proc = run_host(fmi_host(compiler, tmp_path), "pid", unzipped, 10.0)
     assert proc.returncode == 0, proc.stderr
     t, y = np.loadtxt(proc.stdout.splitlines()).T
     assert np.array_equal(t, pid_reference.t)
     assert np.abs(y - pid_reference.values["tip_y"]).max() < 1e-9
+
+
+def test_the_fmu_compiled_from_its_own_sources_gives_the_same_numbers(unzipped, tmp_path, compiler):
+    """A receiver on another platform builds the binary from sources/ with plain cc: here,
+    into a fresh copy of the FMU, with the documented flags and with -O0; the C host's P3
+    loop prints the same numbers to the last bit."""
+    host = fmi_host(compiler, tmp_path)
+    reference = run_host(host, "pid", unzipped, 2.0)
+    for flags in (CFLAGS, ["-std=c99", "-O0", "-fPIC"]):
+        copy = tmp_path / f"rebuilt{len(flags)}"
+        shutil.copytree(unzipped, copy)
+        binary = copy / "binaries" / "linux64" / "pendulum_free.so"
+        binary.unlink()
+        sources = sorted(str(p) for p in (copy / "sources").glob("*.c"))
+        subprocess.run([compiler, *flags, "-shared", f"-I{copy / 'sources'}", *sources, "-o",
+                        str(binary), "-lm"], check=True)
+        rebuilt = run_host(host, "pid", copy, 2.0)
+        assert rebuilt.returncode == 0, rebuilt.stderr
+        assert rebuilt.stdout == reference.stdout
+
+
+def test_fmi_call_sequences_and_misuse_in_the_c_host(unzipped, tmp_path, compiler):
+    """Several instances, a serialized state restored into a fresh instance and stepped
+    without initialization (as fmusim's --initial-fmu-state-file does), rollback, the
+    status queries (fmi2Terminated answers false), misuse answered by fmi2Error, discarded
+    steps, reset and a start time of 5 s: each check prints ok."""
+    proc = run_host(fmi_host(compiler, tmp_path), "sequences", unzipped)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert proc.stdout.count("ok ") == 27
+
+
+def test_sanitized_fmu_and_host_run_clean(unzipped, tmp_path, compiler):
+    """The FMU's sources and the C host built with the address and undefined-behaviour
+    sanitizers (and leak checks): the call sequences and 2 s of P3 run without a report
+    and give the plain build's numbers."""
+    copy = tmp_path / "sanitized"
+    shutil.copytree(unzipped, copy)
+    binary = copy / "binaries" / "linux64" / "pendulum_free.so"
+    subprocess.run([compiler, "-std=c99", "-g", "-O1", "-fPIC", "-shared", "-Wall", "-Wextra",
+                    "-Werror", "-pedantic", *SANITIZERS, f"-I{copy / 'sources'}",
+                    *sorted(str(p) for p in (copy / "sources").glob("*.c")), "-o", str(binary),
+                    "-lm"], check=True)
+    host = fmi_host(compiler, tmp_path, "-g", *SANITIZERS)
+    for mode, extra in (("sequences", ()), ("pid", (2.0,))):
+        proc = run_host(host, mode, copy, *extra)
+        assert proc.returncode == 0, proc.stderr
+        assert "Sanitizer" not in proc.stderr and "runtime error" not in proc.stderr
+    (tmp_path / "plain").mkdir()
+    plain = run_host(fmi_host(compiler, tmp_path / "plain"), "pid", unzipped, 2.0)
+    assert proc.stdout == plain.stdout
 
 
 def test_example_script(fmu, tmp_path):
@@ -252,3 +343,38 @@ def test_fmu_of_a_scene_in_joint_coordinates(tmp_path):
         ref.append(plant.measure(q, plant.integrated.full_velocities(q, v), integ.inputs)["tip_y"])
     assert np.abs(np.array(tips)[:, 1] - ref).max() < 1e-12
     assert abs(ref[-1]) > 1e-3
+
+
+def test_build_notes_the_controller_it_leaves_out(tmp_path, capsys, compiler):
+    from fmu_build.__main__ import main
+    out = tmp_path / "pid.fmu"
+    assert main([str(SCENARIOS / "pendulum_pid.toml"), "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "[controller] is not part of the FMU" in printed and "'motor_torque'" in printed
+    with zipfile.ZipFile(out) as z:
+        assert "[controller] is not part of the FMU" in z.read("documentation/index.html").decode()
+
+
+def test_native_build_refuses_what_the_kernel_does_not_cover(tmp_path, capsys, compiler):
+    from fmu_build.__main__ import main
+    interface = 'interface = ["start", "end"]'
+    scene = scenario_variant(tmp_path, "pendulum_free.toml",
+                             (interface, interface + '\nframe = "start"'),
+                             ("rho_inf = 0.8", 'rho_inf = 0.8\ncoordinates = "joint"'))
+    assert main([str(scene), "-o", str(tmp_path / "x.fmu")]) == 2
+    err = capsys.readouterr().err
+    assert 'coordinates = "joint"' in err and "--runtime python" in err
+
+
+def test_python_runtime_fmu_still_builds_and_matches(tmp_path, pid_reference, compiler):
+    """--runtime python: flexfmu's Python code inside the FMU (pythonfmu), for scenes the
+    kernel does not cover; the P3 loop as in-process."""
+    path = build_fmu(SCENARIOS / "pendulum_free.toml", tmp_path / "py.fmu", runtime="python")
+    assert validate_fmu(str(path)) == []
+    with zipfile.ZipFile(path) as z:
+        names = z.namelist()
+        page = z.read("documentation/index.html").decode()
+    assert "resources/plant/pendulum.npz" in names and "resources/flexfmu/fe/beam.py" in names
+    assert "numpy" in page and "pythonfmu runtime" in page
+    t, y, _ = closed_loop(str(path), 1.0)
+    assert np.abs(y - pid_reference.values["tip_y"][:t.size]).max() < 1e-9

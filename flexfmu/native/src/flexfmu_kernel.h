@@ -68,6 +68,14 @@ FX_API const char *fx_message(const fx_instance *instance);
 FX_API fx_status fx_set_solver(fx_instance *instance, double step, double rho_inf,
                                double newton_tol, double tolerance, int reuse_lu);
 
+/* The current settings (those of fx_set_solver; the image's after fx_reset). */
+FX_API void fx_solver_settings(const fx_instance *instance, double *step, double *rho_inf,
+                               double *newton_tol, double *tolerance, int *reuse_lu);
+
+/* Start at time t0 [s] instead of 0 (the initial accelerations formed again there); only
+ * before the first step. */
+FX_API fx_status fx_set_start_time(fx_instance *instance, double t0);
+
 /* Held input k (zero-order hold: applies from the next step on). */
 FX_API fx_status fx_set_input(fx_instance *instance, int k, double value);
 FX_API double fx_get_input(const fx_instance *instance, int k);

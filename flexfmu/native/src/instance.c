@@ -164,6 +164,25 @@ fx_status fx_set_solver(fx_instance *in, double step, double rho_inf, double new
     return FX_OK;
 }
 
+void fx_solver_settings(const fx_instance *in, double *step, double *rho_inf, double *newton_tol,
+                        double *tolerance, int *reuse_lu)
+{
+    *step = in->h_max;
+    *rho_inf = in->rho_inf;
+    *newton_tol = in->newton_tol;
+    *tolerance = in->tolerance;
+    *reuse_lu = in->reuse_lu;
+}
+
+fx_status fx_set_start_time(fx_instance *in, double t0)
+{
+    if (!isfinite(t0)) return fx_fail(in, FX_ERROR_ARGUMENT, "start time %g s is not finite", t0);
+    if (in->counters.steps || in->state.has_q_eval)
+        return fx_fail(in, FX_ERROR_ARGUMENT, "the start time can be set only before the first step");
+    in->state.t = t0;
+    return fx_initial_accelerations(in);
+}
+
 fx_status fx_set_input(fx_instance *in, int k, double value)
 {
     if (k < 0 || k >= in->plant->n_inputs)
