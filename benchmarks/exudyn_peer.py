@@ -103,8 +103,9 @@ def _gravity_on(mbs, mass_point):
 
 
 def flexfmu_pendulum(scene, plant, h: float, end_time: float):
-    """(t, tip_x, tip_y), sampled every max(h, 1 ms) (a finer grid would cap the step)."""
-    scene = replace(scene, solver=replace(scene.solver, step=h),
+    """(t, tip_x, tip_y), sampled every max(h, 1 ms) (a finer grid would cap the step);
+    the plant's scene says which kernel steps it."""
+    scene = replace(scene, solver=replace(scene.solver, step=h, kernel=plant.scene.solver.kernel),
                     output=replace(scene.output, end_time=end_time, interval=max(h, 1e-3)))
     r = simulate(scene, plant=plant)
     return r.t, r.values["tip_x"], r.values["tip_y"]
@@ -136,15 +137,17 @@ def main(argv=None):
     for case, file, end, pid in (("P1", "pendulum_free.toml", 3.0, False),
                                  ("P3", "pendulum_pid.toml", 10.0, True)):
         scene = load_scene(SCENES / file)
-        plant = build_plant(scene)
-        ref_flex = flexfmu_pendulum(scene, plant, 1.25e-4, end)
+        plants = {kernel: build_plant(replace(scene, solver=replace(scene.solver, kernel=kernel)))
+                  for kernel in ("native", "python")}
+        ref_flex = flexfmu_pendulum(scene, plants["native"], 1.25e-4, end)
         ref_exu = exudyn_pendulum(32, 2.5e-5, end, pid)
         notes.append(f"{case}: converged flexfmu and Exudyn models differ by "
                      f"{deviation(ref_flex, ref_exu):.3g} m")
-        for h in ((2e-3, 1e-3) if case == "P1" else (1e-3,)):
-            wall, run = timed(flexfmu_pendulum, scene, plant, h, end)
-            rows.append((case, "flexfmu", "FFRF, 10 CB modes, tip lumped", h, wall,
-                         deviation(run, ref_flex)))
+        for kernel, plant in plants.items():
+            for h in ((4e-3, 2e-3, 1e-3) if case == "P1" else (1e-3,)):
+                wall, run = timed(flexfmu_pendulum, scene, plant, h, end)
+                rows.append((case, f"flexfmu-{kernel}", "FFRF, 10 CB modes, tip lumped", h,
+                             wall, deviation(run, ref_flex)))
         for elements, h in ((8, 1e-4), (8, 2e-4), (16, 1e-4)):
             model = f"ANCF Cable2D, {elements} elements"
             try:
@@ -154,16 +157,17 @@ def main(argv=None):
                 continue
             rows.append((case, "exudyn", model, h, wall, deviation(run, ref_exu)))
         for r in (r for r in rows if r[0] == case):
-            print(f"{r[0]} {r[1]:8s} {r[2]:32s} h = {r[3]:g} s: {r[4]:.3f} s, error {r[5]:.3g} m")
+            print(f"{r[0]} {r[1]:15s} {r[2]:32s} h = {r[3]:g} s: {r[4]:.4f} s, error {r[5]:.3g} m")
         ok = [r for r in rows if r[0] == case and r[5] <= TARGET]
         best = {tool: min((r for r in ok if r[1] == tool), key=lambda r: r[4], default=None)
-                for tool in ("flexfmu", "exudyn")}
-        if all(best.values()):
-            notes.append(f"{case} at {TARGET:g} m: flexfmu {best['flexfmu'][4]:.3f} s "
-                         f"(h = {best['flexfmu'][3]:g} s), Exudyn {best['exudyn'][4]:.3f} s "
-                         f"({best['exudyn'][2]}, h = {best['exudyn'][3]:g} s): Exudyn / flexfmu "
-                         f"= {best['exudyn'][4] / best['flexfmu'][4]:.2f}")
-        print(notes[-1])
+                for tool in ("flexfmu-native", "flexfmu-python", "exudyn")}
+        exu = best["exudyn"]
+        for tool in ("flexfmu-native", "flexfmu-python"):
+            if best[tool] and exu:
+                notes.append(f"{case} at {TARGET:g} m: {tool} {best[tool][4]:.4f} s "
+                             f"(h = {best[tool][3]:g} s), Exudyn {exu[4]:.3f} s ({exu[2]}, "
+                             f"h = {exu[3]:g} s): Exudyn / {tool} = {exu[4] / best[tool][4]:.2f}")
+                print(notes[-1])
     args.out.mkdir(parents=True, exist_ok=True)
     with (args.out / "exudyn_peer.csv").open("w", newline="") as fh:
         w = csv.writer(fh)

@@ -7,7 +7,8 @@
   ``coordinates = "auto"`` takes).
 
 Each scene runs with ``coordinates = "joint"`` and ``"absolute"`` in the same process,
-alternating, median of 3; the figure is wall time per generalized-alpha step and the
+alternating, median of 3, both in the Python path (joint coordinates are not in the native
+kernel, so this compares the formulations, not the engines); the figure is wall time per generalized-alpha step and the
 ratio absolute / joint (above 1: joint coordinates are faster).
 
     python -m benchmarks.joint_coordinates [--out benchmarks/results] [--quick]
@@ -61,7 +62,7 @@ def joint_against_absolute(scene, end_time: float) -> dict:
     out = {}
     scene = replace(scene, output=replace(scene.output, end_time=end_time))
     plants = {c: build_plant(replace(scene, solver=replace(scene.solver, coordinates=c,
-                                                           step=STEP)))
+                                                           step=STEP, kernel="python")))
               for c in ("joint", "absolute")}
     times = {c: [] for c in plants}
     for _ in range(3):

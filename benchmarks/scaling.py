@@ -97,9 +97,11 @@ def reduction_rows(kinds_sizes) -> list[dict]:
 # --- time per step --------------------------------------------------------------------
 
 def per_step_ms(scene, plant, end_time: float) -> float:
-    """Median of 3 runs of wall time per generalized-alpha step [ms]."""
+    """Median of 3 runs of wall time per generalized-alpha step [ms], in the kernel the
+    plant's scene names."""
     scene = replace(scene, output=replace(scene.output, end_time=end_time, interval=1e-3),
-                    solver=replace(scene.solver, method="generalized_alpha", step=1e-3))
+                    solver=replace(scene.solver, method="generalized_alpha", step=1e-3,
+                                   kernel=plant.scene.solver.kernel))
     times = []
     for _ in range(3):
         t0 = time.perf_counter()
@@ -134,7 +136,19 @@ end_time = 0.1
     return "".join(parts)
 
 
+def both_kernels(scene, end_time: float) -> tuple[float, float]:
+    """ms per step in the Python path and in the native kernel, measured one after the
+    other on the same scene."""
+    out = []
+    for kernel in ("python", "native"):
+        plant = build_plant(replace(scene, solver=replace(scene.solver, kernel=kernel)))
+        out.append(per_step_ms(plant.scene, plant, end_time))
+    return out[0], out[1]
+
+
 def step_rows() -> tuple[list, list]:
+    """(modes, python ms, native ms) for P1 and (links, coordinates, python ms, native ms)
+    for the chain."""
     modes, chain = [], []
     base = (SCENES / "pendulum_free.toml").read_text()
     with tempfile.TemporaryDirectory() as tmp:
@@ -142,17 +156,18 @@ def step_rows() -> tuple[list, list]:
             path = Path(tmp) / f"p1_{count}.toml"
             path.write_text(base.replace("count = 4", f"count = {count}", 1))
             scene = load_scene(path)
-            plant = build_plant(scene)
-            m = plant.system.bodies[0].n_modes
-            modes.append((m, per_step_ms(scene, plant, 0.3)))
-            print(f"P1 with {m} modes: {modes[-1][1]:.3f} ms per step")
+            m = build_plant(scene).system.bodies[0].n_modes
+            modes.append((m, *both_kernels(scene, 0.3)))
+            print(f"P1 with {m} modes: {modes[-1][1]:.4f} ms per step in Python, "
+                  f"{modes[-1][2]:.4f} in the kernel")
         for links in CHAIN_LINKS:
             path = Path(tmp) / f"chain_{links}.toml"
             path.write_text(chain_scene(links))
             scene = load_scene(path)
-            plant = build_plant(scene)
-            chain.append((links, plant.system.n, per_step_ms(scene, plant, 0.1)))
-            print(f"chain of {links}: {plant.system.n} coordinates, {chain[-1][2]:.3f} ms per step")
+            n = build_plant(scene).system.n
+            chain.append((links, n, *both_kernels(scene, 0.1)))
+            print(f"chain of {links}: {n} coordinates, {chain[-1][2]:.4f} ms per step in "
+                  f"Python, {chain[-1][3]:.4f} in the kernel")
     return modes, chain
 
 
@@ -166,9 +181,10 @@ def write(out: Path, reductions, modes, chain) -> None:
         w.writerows(reductions)
     with (out / "scaling_step.csv").open("w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["case", "size", "coordinates", "ms_per_step"])
-        w.writerows([("P1_modes", m, m + 6, t) for m, t in modes])
-        w.writerows([("chain_links", k, n, t) for k, n, t in chain])
+        w.writerow(["case", "size", "coordinates", "ms_per_step_python", "ms_per_step_native",
+                    "python_over_native"])
+        w.writerows([("P1_modes", m, m + 6, t, tn, t / tn) for m, t, tn in modes])
+        w.writerows([("chain_links", k, n, t, tn, t / tn) for k, n, t, tn in chain])
     lines = []
     fig, axes = plt.subplots(1, 3, figsize=(13, 4))
     for kind, marker in (("plate", "o-"), ("beam", "s-")):
@@ -186,14 +202,19 @@ def write(out: Path, reductions, modes, chain) -> None:
         axes[1].loglog(dof, mem, marker, label=kind)
     axes[0].set(xlabel="FE DOF", ylabel="reduction time [s]", title="modal reduction")
     axes[1].set(xlabel="FE DOF", ylabel="peak resident memory [MiB]", title="memory")
-    m, t = zip(*modes)
-    k, n, tc = zip(*chain)
-    lines.append(f"P1 time per step ~ modes^{slope(m, t):.2f} ({t[0]:.3f} ms at {m[0]} modes, "
-                 f"{t[-1]:.3f} ms at {m[-1]})")
-    lines.append(f"chain time per step ~ links^{slope(k, tc):.2f} ({tc[0]:.3f} ms for 1 link, "
-                 f"{tc[-1]:.3f} ms for {k[-1]})")
-    axes[2].loglog(m, t, "o-", label=f"P1 vs modes: slope {slope(m, t):.2f}")
-    axes[2].loglog(k, tc, "s-", label=f"chain vs links: slope {slope(k, tc):.2f}")
+    m, t, tn = zip(*modes)
+    k, n, tc, tcn = zip(*chain)
+    for name, time_, label in (("Python", t, "o-"), ("kernel", tn, "o--")):
+        lines.append(f"P1 time per step, {name}: ~ modes^{slope(m, time_):.2f} ({time_[0]:.4f} ms "
+                     f"at {m[0]} modes, {time_[-1]:.4f} ms at {m[-1]})")
+        axes[2].loglog(m, time_, label, label=f"P1 vs modes, {name}: slope {slope(m, time_):.2f}")
+    for name, time_, label in (("Python", tc, "s-"), ("kernel", tcn, "s--")):
+        lines.append(f"chain time per step, {name}: ~ links^{slope(k, time_):.2f} ({time_[0]:.4f} "
+                     f"ms for 1 link, {time_[-1]:.4f} ms for {k[-1]})")
+        axes[2].loglog(k, time_, label, label=f"chain vs links, {name}: slope {slope(k, time_):.2f}")
+    lines.append("Python / kernel per step: P1 " + ", ".join(f"{a / b:.0f}x" for a, b in zip(t, tn))
+                 + f" ({', '.join(map(str, m))} modes); chain "
+                 + ", ".join(f"{a / b:.0f}x" for a, b in zip(tc, tcn)) + f" ({', '.join(map(str, k))} links)")
     axes[2].set(xlabel="modes, or links", ylabel="ms per step (h = 1 ms)", title="time per step")
     for ax in axes:
         ax.grid(True, which="both", alpha=0.3)
@@ -209,6 +230,8 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
     p.add_argument("--quick", action="store_true", help="small meshes only (a smoke run)")
+    p.add_argument("--steps-only", action="store_true",
+                   help="time per step only; the reduction figures are read from the last run")
     p.add_argument("--reduce-one", nargs=2, metavar=("KIND", "N"), help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.reduce_one:
@@ -216,7 +239,12 @@ def main(argv=None):
         return
     plates = PLATE_DIVISIONS[:2] if args.quick else PLATE_DIVISIONS
     beams = BEAM_ELEMENTS[:2] if args.quick else BEAM_ELEMENTS
-    reductions = reduction_rows([("plate", n) for n in plates] + [("beam", n) for n in beams])
+    if args.steps_only:
+        with (args.out / "scaling_reduction.csv").open() as fh:
+            reductions = [{k: v if k == "kind" else int(v) if k in ("n", "dof", "modes")
+                           else float(v) for k, v in row.items()} for row in csv.DictReader(fh)]
+    else:
+        reductions = reduction_rows([("plate", n) for n in plates] + [("beam", n) for n in beams])
     modes, chain = step_rows()
     write(args.out, reductions, modes, chain)
 

@@ -1,8 +1,9 @@
 """Work-precision of the reference scenes: wall time (median of 3 runs) against the max
 error of the scene's sensors, for every integrator path and its settings ladder.
 
-Paths: generalized-alpha over a step ladder, on the compiled scene and (where the compile
-step changed it) on the general DAE; the coordinate-partitioned ODE (DOP853) over a
+Paths: generalized-alpha over a step ladder, on the compiled scene in the native kernel and
+in the Python path, and (where the compile step changed it) on the general DAE in Python;
+the coordinate-partitioned ODE (DOP853) over a
 tolerance ladder; exact modal integration where it applies. References: the exact modal
 series for B; for S the exact-in-time modal solution of the same model (the truncation
 error of its 40 modes is reported beside it, against 80); for P a converged
@@ -37,6 +38,9 @@ from flexfmu.sim.plant import build_plant  # noqa: E402
 from flexfmu.sim.run import simulate  # noqa: E402
 
 SCENES = ROOT / "scenarios"
+NATIVE = "generalized_alpha (native kernel)"
+PYTHON = "generalized_alpha (Python)"
+GENERAL = "generalized_alpha, general DAE (Python)"
 
 
 @dataclass(frozen=True)
@@ -119,7 +123,12 @@ def run_case(name: str, out: Path) -> Path:
     if case.end_time:
         scene = replace(scene, output=replace(scene.output, end_time=case.end_time))
     plant = build_plant(scene)
-    general = build_plant(replace(scene, solver=replace(scene.solver, shortcuts=False))) \
+    # the kernel is chosen when the plant is built: build the generalized-alpha ones so
+    native = build_plant(replace(scene, solver=replace(scene.solver, method="generalized_alpha",
+                                                       kernel="native")))
+    python = replace(scene, solver=replace(scene.solver, kernel="python"))
+    python_plant = build_plant(python)
+    general = build_plant(replace(python, solver=replace(python.solver, shortcuts=False))) \
         if plant.shortcuts else None
     notes = []
     reference = reference_of(name, case, scene, plant, notes)
@@ -132,10 +141,11 @@ def run_case(name: str, out: Path) -> Path:
         print(f"{name}: {path} {setting}  wall {wall:.3f} s  max error {rows[-1][3]:.3g}")
 
     for h in case.steps:
-        measure("generalized_alpha", h, with_solver(scene, method="generalized_alpha", step=h), plant)
+        measure(NATIVE, h, with_solver(scene, method="generalized_alpha", step=h), native)
+        measure(PYTHON, h, with_solver(python, method="generalized_alpha", step=h), python_plant)
         if general is not None:
-            measure("generalized_alpha, general DAE", h,
-                    with_solver(scene, method="generalized_alpha", step=h, shortcuts=False), general)
+            measure(GENERAL, h, with_solver(python, method="generalized_alpha", step=h,
+                                            shortcuts=False), general)
     for rtol in case.rtols:
         measure("DOP853 (partitioned ODE)", rtol,
                 with_solver(scene, method="DOP853", rtol=rtol, atol=rtol / 100), plant)
@@ -155,23 +165,29 @@ def run_case(name: str, out: Path) -> Path:
 
 def speedups(rows, plant) -> list[str]:
     """What each shortcut buys, as a ratio of wall times measured in this run."""
-    ga = {r[1]: r for r in rows if r[0] == "generalized_alpha"}
+    ga = {r[1]: r for r in rows if r[0] == NATIVE}
+    py = {r[1]: r for r in rows if r[0] == PYTHON}
     out = []
     for r in rows:
-        if r[0] == "generalized_alpha, general DAE":
-            out.append(f"lumping ({'; '.join(plant.shortcuts)}): {r[2] / ga[r[1]][2]:.2f}x at "
+        if r[0] == PYTHON:
+            out.append(f"native kernel: {r[2] / ga[r[1]][2]:.0f}x faster than Python at "
                        f"h = {r[1]:g} s (errors {ga[r[1]][3]:.3g} and {r[3]:.3g})")
+        if r[0] == GENERAL:
+            out.append(f"lumping ({'; '.join(plant.shortcuts)}), in Python: "
+                       f"{r[2] / py[r[1]][2]:.2f}x at h = {r[1]:g} s (errors {py[r[1]][3]:.3g} "
+                       f"and {r[3]:.3g})")
         if r[0] == "modal_exact":
             better = [g for g in ga.values() if g[3] <= max(r[3], 1e-300) * 10]
             base = min(better, key=lambda g: g[2]) if better else min(ga.values(), key=lambda g: g[3])
-            out.append(f"modal_exact: {base[2] / r[2]:.1f}x faster than generalized-alpha at "
-                       f"h = {base[1]:g} s (errors {r[3]:.3g} and {base[3]:.3g})")
+            out.append(f"wall time of the native kernel at h = {base[1]:g} s over modal_exact: "
+                       f"{base[2] / r[2]:.2g} (errors {base[3]:.3g} and {r[3]:.3g}; above 1, "
+                       f"modal_exact is the faster)")
     return out
 
 
 def plot(name, case, rows, notes, path):
     fig, ax = plt.subplots(figsize=(6, 4.5))
-    for label, marker in (("generalized_alpha", "o-"), ("generalized_alpha, general DAE", "o--"),
+    for label, marker in ((NATIVE, "o-"), (PYTHON, "o--"), (GENERAL, "o:"),
                           ("DOP853 (partitioned ODE)", "^-"), ("modal_exact", "s")):
         pts = [r for r in rows if r[0] == label]
         if not pts:

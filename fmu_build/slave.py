@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from dataclasses import replace
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement
 
@@ -73,8 +74,14 @@ class FlexfmuSlave(Fmi2Slave):
 
     def exit_initialization_mode(self):
         """Build the plant now: parameters may be set until initialization ends."""
+        self._build()
+        self._update_outputs(0.0)
+
+    def _build(self) -> None:
+        """The plant (stepped in Python: this is the Python runtime) and its integrator."""
         try:
             scene = load_scene(self.plant_dir / self.interface["scene"], with_fe=False)
+            scene = replace(scene, solver=replace(scene.solver, kernel="python"))
             reduced = {name: ReducedBody.load(self.plant_dir / file)
                        for name, file in self.interface["bodies"].items()}
             self.plant = build_plant(scene, reduced=reduced)
@@ -85,7 +92,6 @@ class FlexfmuSlave(Fmi2Slave):
         except FlexfmuError as exc:
             self.log(f"initialization failed: {exc}", Fmi2Status.error)
             raise
-        self._update_outputs(0.0)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         if not (math.isfinite(step_size) and step_size > 0):
@@ -144,10 +150,14 @@ class FlexfmuSlave(Fmi2Slave):
         return state
 
     def _set_fmu_state(self, state: dict) -> None:
+        """The whole state, into an instance at any stage: one not yet initialized builds
+        its plant first (a state restored straight after fmi2Instantiate steps on)."""
         self.values.update(state["values"])
         g = state["integrator"]
-        if g is None or self.integrator is None:
+        if g is None:
             return
+        if self.integrator is None:
+            self._build()
         self.integrator.set_state(IntegratorState(
             g["t"], _configuration(g["q"]), np.array(g["w"]), np.array(g["w_dot"]),
             np.array(g["acc"]), np.array(g["lam"]), dict(g["state_inputs"]), g["newton_rate"],

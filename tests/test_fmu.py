@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi2 import FMU2Slave, fmi2LastSuccessfulTime, fmi2Terminated
 from fmpy.validation import validate_fmu
 
 import fmpy
@@ -378,3 +378,31 @@ def test_python_runtime_fmu_still_builds_and_matches(tmp_path, pid_reference, co
     assert "numpy" in page and "pythonfmu runtime" in page
     t, y, _ = closed_loop(str(path), 1.0)
     assert np.abs(y - pid_reference.values["tip_y"][:t.size]).max() < 1e-9
+
+
+@pytest.fixture(scope="module")
+def python_unzipped(tmp_path_factory, compiler):
+    folder = tmp_path_factory.mktemp("python_runtime")
+    fmu = build_fmu(SCENARIOS / "pendulum_free.toml", folder / "py.fmu", runtime="python")
+    return extract(str(fmu), unzipdir=str(folder / "unzipped"))
+
+
+@pytest.mark.parametrize("runtime", ["native", "python"])
+def test_state_restored_straight_after_instantiation_steps_on(runtime, unzipped, python_unzipped):
+    """fmusim's --initial-fmu-state-file: a serialized state set into an instance that was
+    only instantiated, then fmi2DoStep without initialization, continues the saved run."""
+    folder = unzipped if runtime == "native" else python_unzipped
+    s, vr = instance(folder, "source")
+    steps(s, vr, 800.0, 20)
+    blob = s.serializeFMUstate(s.getFMUstate())
+    expected = steps(s, vr, 800.0, 10, t0=0.02)
+    md = read_model_description(folder)
+    fresh = FMU2Slave(guid=md.guid, unzipDirectory=folder,
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="fresh")
+    fresh.instantiate()
+    fresh.setFMUstate(fresh.deSerializeFMUstate(blob))
+    assert steps(fresh, vr, 800.0, 10, t0=0.02) == expected
+    assert fresh.getBooleanStatus(fmi2Terminated) == 0            # the plant never ends it
+    assert fresh.getRealStatus(fmi2LastSuccessfulTime) == pytest.approx(0.03, abs=1e-12)
+    close(s)
+    close(fresh)

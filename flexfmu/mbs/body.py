@@ -98,6 +98,11 @@ class BodyModel:
         for name, value in flat.items():
             object.__setattr__(self, name, value)
 
+    def mode_sum_tables(self) -> tuple:
+        """The flattened invariants of the mode sums: A_k (m, 9), B_k + B_k^T (m, 9),
+        C_kl + C_lk (m, 9 m), D_k (m, 3 m) (as the plant image stores them)."""
+        return self._A, self._B, self._C, self._D
+
     def blocks(self, a: np.ndarray):
         """Mvw (3, 3), J (3, 3), Mwa (3, m) and dJ/da_k (m, 9: each 3 x 3 flattened) at
         modal coordinates a."""

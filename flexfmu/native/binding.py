@@ -8,6 +8,7 @@ finds it.
 from __future__ import annotations
 
 import ctypes as C
+import functools
 import importlib.machinery
 from pathlib import Path
 
@@ -44,9 +45,6 @@ def library_path() -> Path | None:
     return None
 
 
-_LIBRARIES: dict = {}        # path -> CDLL: loading is idempotent, so caching is safe
-
-
 def load_library(path: Path | None = None) -> C.CDLL:
     """The kernel library at ``path`` (default: the installed one), with its prototypes."""
     path = path or library_path()
@@ -54,10 +52,12 @@ def load_library(path: Path | None = None) -> C.CDLL:
         raise KernelUnavailable("the native kernel is not built; install the package with "
                                 "pip (pip install -e .), which compiles it",
                                 field="kernel", value=str(HERE))
-    key = str(path)
-    if key in _LIBRARIES:
-        return _LIBRARIES[key]
-    lib = C.CDLL(key)
+    return _prototyped(str(path))
+
+
+@functools.cache          # one library object per file: the process loads it once anyway
+def _prototyped(path: str) -> C.CDLL:
+    lib = C.CDLL(path)
     P, I, S, D = C.c_void_p, C.c_int, C.c_size_t, C.c_double
     msg = (C.c_char_p, S)
     for name, res, args in [
@@ -84,7 +84,6 @@ def load_library(path: Path | None = None) -> C.CDLL:
             ("fx_get_counters", None, [P, C.POINTER(_Counters)])]:
         fn = getattr(lib, name)
         fn.restype, fn.argtypes = res, args
-    _LIBRARIES[key] = lib
     return lib
 
 

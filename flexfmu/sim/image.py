@@ -131,8 +131,8 @@ def plant_image(plant) -> bytes:
         inv, m = body.inv, body.n_modes
         body_i += [int(body.grounded), m]
         body_f += [np.atleast_1d(inv.mass), inv.first_moment, inv.translation_rotation,
-                   inv.inertia, inv.translation_coupling, inv.rotation_coupling, body._A, body._B,
-                   body._C, body._D, body.stiffness, body.damping]
+                   inv.inertia, inv.translation_coupling, inv.rotation_coupling,
+                   *body.mode_sum_tables(), body.stiffness, body.damping]
     marker_i, marker_f = [], []
     for mk in system.markers:
         marker_i += [mk.body, int(mk.node is not None)]

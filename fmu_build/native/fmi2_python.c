@@ -528,14 +528,21 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
                                         const fmi2Integer order[], fmi2Real value[])
 { (void)vr; (void)n; (void)order; (void)value;
   return unsupported(c, "output derivatives are not provided"); }
+/* Status kinds that do not apply answer fmi2Discard (FMI 2.0.2, 4.2.3); steps are never
+   asynchronous, and the plant never asks to end the simulation (fmi2Terminated: false). */
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status* value)
-{ (void)s; (void)value; return unsupported(c, "fmi2GetStatus: steps are not asynchronous"); }
+{ (void)c; (void)s; (void)value; return fmi2Discard; }
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer* value)
-{ (void)s; (void)value; return unsupported(c, "fmi2GetIntegerStatus is not provided"); }
+{ (void)c; (void)s; (void)value; return fmi2Discard; }
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean* value)
-{ (void)s; (void)value; return unsupported(c, "fmi2GetBooleanStatus is not provided"); }
+{
+    (void)c;
+    if (s != fmi2Terminated || value == NULL) return fmi2Discard;
+    *value = fmi2False;
+    return fmi2OK;
+}
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String* value)
-{ (void)s; (void)value; return unsupported(c, "fmi2GetStringStatus is not provided"); }
+{ (void)c; (void)s; (void)value; return fmi2Discard; }
 
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real* value)
 {

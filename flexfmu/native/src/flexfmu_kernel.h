@@ -29,10 +29,10 @@ extern "C" {
 
 typedef enum {
     FX_OK = 0,
-    FX_ERROR_IMAGE = 1,     /* the plant image is malformed, truncated or corrupted */
-    FX_ERROR_MEMORY = 2,    /* an allocation failed */
-    FX_ERROR_ARGUMENT = 3,  /* a bad argument: index out of range, non-finite value, ... */
-    FX_ERROR_SOLVER = 4     /* the step failed: Newton, singular matrix, non-finite state */
+    FX_ERROR_IMAGE = 1,    /* the plant image is malformed, truncated or corrupted */
+    FX_ERROR_MEMORY = 2,   /* an allocation failed */
+    FX_ERROR_ARGUMENT = 3, /* a bad argument: index out of range, non-finite value, ... */
+    FX_ERROR_SOLVER = 4    /* the step failed: Newton, singular matrix, non-finite state */
 } fx_status;
 
 typedef struct fx_plant fx_plant;
@@ -44,19 +44,25 @@ typedef struct {
 } fx_counters;
 
 /* Read and check an image (size bytes at data); the plant keeps its own copy. */
-FX_API fx_status fx_plant_load(const void *data, size_t size, fx_plant **plant,
-                               char *message, size_t message_size);
+FX_API fx_status fx_plant_load(const void *data, size_t size, fx_plant **plant, char *message,
+                               size_t message_size);
 FX_API void fx_plant_free(fx_plant *plant);
-FX_API int fx_plant_count(const fx_plant *plant, int what);   /* see FX_COUNT_* */
-enum { FX_COUNT_INPUTS = 0, FX_COUNT_SENSORS = 1, FX_COUNT_COORDINATES = 2,
-       FX_COUNT_CONSTRAINTS = 3, FX_COUNT_MODES = 4, FX_COUNT_POSITIONS = 5 };
+FX_API int fx_plant_count(const fx_plant *plant, int what); /* see FX_COUNT_* */
+enum {
+    FX_COUNT_INPUTS = 0,
+    FX_COUNT_SENSORS = 1,
+    FX_COUNT_COORDINATES = 2,
+    FX_COUNT_CONSTRAINTS = 3,
+    FX_COUNT_MODES = 4,
+    FX_COUNT_POSITIONS = 5
+};
 /* Name of input or sensor k (what: FX_COUNT_INPUTS or FX_COUNT_SENSORS), NULL if none. */
 FX_API const char *fx_plant_name(const fx_plant *plant, int what, int k);
 
 /* A new instance at the image's initial state, with the image's solver settings.
  * On failure *instance is NULL and the reason is in message. */
-FX_API fx_status fx_instance_new(const fx_plant *plant, fx_instance **instance,
-                                 char *message, size_t message_size);
+FX_API fx_status fx_instance_new(const fx_plant *plant, fx_instance **instance, char *message,
+                                 size_t message_size);
 FX_API void fx_instance_free(fx_instance *instance);
 /* Back to the initial state (settings and inputs as the image gives them). */
 FX_API fx_status fx_reset(fx_instance *instance);
@@ -64,13 +70,13 @@ FX_API const char *fx_message(const fx_instance *instance);
 
 /* Generalized-alpha settings: step h [s] (> 0; with error control the first and largest
  * step), rho_inf in [0, 1], Newton tolerance > 0, local error tolerance (0: fixed step),
- * and whether the iteration matrix's LU is kept across steps (0 or 1). */
+ * and whether the iteration matrix's factors are kept across steps (0 or 1). */
 FX_API fx_status fx_set_solver(fx_instance *instance, double step, double rho_inf,
-                               double newton_tol, double tolerance, int reuse_lu);
+                               double newton_tol, double tolerance, int keep_factors);
 
 /* The current settings (those of fx_set_solver; the image's after fx_reset). */
 FX_API void fx_solver_settings(const fx_instance *instance, double *step, double *rho_inf,
-                               double *newton_tol, double *tolerance, int *reuse_lu);
+                               double *newton_tol, double *tolerance, int *keep_factors);
 
 /* Start at time t0 [s] instead of 0 (the initial accelerations formed again there); only
  * before the first step. */

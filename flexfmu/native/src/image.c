@@ -14,12 +14,14 @@
 
 #include "kernel.h"
 
-#define NAME_SIZE 24
-#define MAX_RECORDS 64
-#define MAX_UNKNOWNS 4096       /* the dense iteration matrix: 4096^2 doubles = 128 MiB */
-#define MAX_MODES 2000
+#define NAME_SIZE    24
+#define MAX_RECORDS  64
+#define MAX_UNKNOWNS 4096 /* the dense iteration matrix: 4096^2 doubles = 128 MiB */
+#define MAX_MODES    2000
 
 enum { T_F64 = 1, T_I64 = 2, T_BYTES = 3 };
+static const double NONE_F64[1] = {0.0}; /* what an empty record points to */
+static const int64_t NONE_I64[1] = {0};
 
 typedef struct {
     char name[NAME_SIZE + 1];
@@ -94,21 +96,25 @@ static const double *floats(reader *r, const char *name, uint64_t count)
     if (!rec) return NULL;
     const double *v = (const double *)rec->data;
     for (uint64_t i = 0; i < count; ++i)
-        if (!isfinite(v[i])) { bad(r, "record %s holds a non-finite value at item %lld", name, (long long)i); return NULL; }
-    return count ? v : (const double *)"";   /* non-NULL for an empty record */
+        if (!isfinite(v[i])) {
+            bad(r, "record %s holds a non-finite value at item %lld", name, (long long)i);
+            return NULL;
+        }
+    return count ? v : NONE_F64; /* non-NULL for an empty record */
 }
 
 static const int64_t *ints(reader *r, const char *name, uint64_t count)
 {
     const record *rec = find(r, name, T_I64, count, 1);
     if (!rec) return NULL;
-    return count ? (const int64_t *)rec->data : (const int64_t *)"\0\0\0\0\0\0\0";
+    return count ? (const int64_t *)rec->data : NONE_I64;
 }
 
 static int in_range(reader *r, const char *what, int64_t value, int64_t lo, int64_t hi)
 {
     if (value >= lo && value < hi) return 1;
-    bad(r, "%s = %lld is outside [%lld, %lld)", what, (long long)value, (long long)lo, (long long)hi);
+    bad(r, "%s = %lld is outside [%lld, %lld)", what, (long long)value, (long long)lo,
+        (long long)hi);
     return 0;
 }
 
@@ -130,7 +136,8 @@ static fx_status parse_records(reader *r, const unsigned char *data, size_t size
     if (n > MAX_RECORDS) return bad(r, "too many records: %lld", (long long)n);
     size_t pos = 16, end = size - 8;
     for (uint32_t i = 0; i < n; ++i) {
-        if (end - pos < NAME_SIZE + 16) return bad(r, "truncated header of record %lld", (long long)i);
+        if (end - pos < NAME_SIZE + 16)
+            return bad(r, "truncated header of record %lld", (long long)i);
         record *rec = &r->records[i];
         memcpy(rec->name, data + pos, NAME_SIZE);
         rec->name[NAME_SIZE] = '\0';
@@ -149,7 +156,8 @@ static fx_status parse_records(reader *r, const unsigned char *data, size_t size
         pos += bytes;
     }
     r->n = (int)n;
-    if (pos != end) return bad(r, "trailing bytes after the last record (%lld bytes)", (long long)(end - pos));
+    if (pos != end)
+        return bad(r, "trailing bytes after the last record (%lld bytes)", (long long)(end - pos));
     return FX_OK;
 }
 
@@ -159,7 +167,10 @@ static uint64_t body_floats(uint64_t m) { return 22 + 25 * m + 13 * m * m; }
 static char **split_names(reader *r, const record *rec, int count)
 {
     char **names = calloc((size_t)count + 1, sizeof *names);
-    if (!names) { snprintf(r->message, r->message_size, "out of memory"); return NULL; }
+    if (!names) {
+        snprintf(r->message, r->message_size, "out of memory");
+        return NULL;
+    }
     size_t pos = 0;
     for (int k = 0; k < count; ++k) {
         const char *start = (const char *)rec->data + pos;
@@ -185,31 +196,51 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
     *out = NULL;
     if (!data) return bad(r, "no data");
     fx_plant *p = calloc(1, sizeof *p);
-    if (!p) { snprintf(message, message_size, "out of memory"); return FX_ERROR_MEMORY; }
+    if (!p) {
+        snprintf(message, message_size, "out of memory");
+        return FX_ERROR_MEMORY;
+    }
     p->blob = malloc(size ? size : 1);
-    if (!p->blob) { free(p); snprintf(message, message_size, "out of memory"); return FX_ERROR_MEMORY; }
+    if (!p->blob) {
+        free(p);
+        snprintf(message, message_size, "out of memory");
+        return FX_ERROR_MEMORY;
+    }
     memcpy(p->blob, data, size);
     fx_status st = parse_records(r, p->blob, size);
     if (st) goto fail;
     st = FX_ERROR_IMAGE;
     const int64_t *dims = ints(r, "dims", 12);
     if (!dims) goto fail;
-    const char *dim_names[] = {"bodies", "markers", "joints", "loads", "signals", "inputs",
-                               "sensors", "active rows"};
+    const char *dim_names[] = {"bodies",  "markers", "joints",  "loads",
+                               "signals", "inputs",  "sensors", "active rows"};
     for (int k = 0; k < 8; ++k)
         if (!in_range(r, dim_names[k], dims[k], 0, 1 << 20)) goto fail;
-    p->n_bodies = (int)dims[0]; p->n_markers = (int)dims[1]; p->n_joints = (int)dims[2];
-    p->n_loads = (int)dims[3]; p->n_signals = (int)dims[4]; p->n_inputs = (int)dims[5];
-    p->n_sensors = (int)dims[6]; p->n_active = (int)dims[7];
-    if (!in_range(r, "has_controller", dims[8], 0, 2) || !in_range(r, "max_iterations", dims[9], 1, 10000)
-        || !in_range(r, "reuse_lu", dims[10], 0, 2)) goto fail;
-    p->has_controller = (int)dims[8]; p->max_iterations = (int)dims[9]; p->reuse_lu = (int)dims[10];
+    p->n_bodies = (int)dims[0];
+    p->n_markers = (int)dims[1];
+    p->n_joints = (int)dims[2];
+    p->n_loads = (int)dims[3];
+    p->n_signals = (int)dims[4];
+    p->n_inputs = (int)dims[5];
+    p->n_sensors = (int)dims[6];
+    p->n_active = (int)dims[7];
+    if (!in_range(r, "has_controller", dims[8], 0, 2) ||
+        !in_range(r, "max_iterations", dims[9], 1, 10000) ||
+        !in_range(r, "keep_factors", dims[10], 0, 2))
+        goto fail;
+    p->has_controller = (int)dims[8];
+    p->max_iterations = (int)dims[9];
+    p->keep_factors = (int)dims[10];
 
     const double *solver = floats(r, "solver", 4);
     const double *gravity = floats(r, "gravity", 3);
     if (!solver || !gravity) goto fail;
-    p->step = solver[0]; p->rho_inf = solver[1]; p->newton_tol = solver[2]; p->tolerance = solver[3];
-    if (!(p->step > 0) || !(p->rho_inf >= 0 && p->rho_inf <= 1) || !(p->newton_tol > 0) || p->tolerance < 0) {
+    p->step = solver[0];
+    p->rho_inf = solver[1];
+    p->newton_tol = solver[2];
+    p->tolerance = solver[3];
+    if (!(p->step > 0) || !(p->rho_inf >= 0 && p->rho_inf <= 1) || !(p->newton_tol > 0) ||
+        p->tolerance < 0) {
         bad(r, "solver settings out of range (step > 0, 0 <= rho_inf <= 1, newton_tol > 0)");
         goto fail;
     }
@@ -225,7 +256,8 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
     int offset = 0, modes = 0;
     for (int b = 0; b < p->n_bodies; ++b) {
         if (!in_range(r, "body grounded flag", body_i[2 * b], 0, 2) ||
-            !in_range(r, "body mode count", body_i[2 * b + 1], 0, MAX_MODES)) goto fail;
+            !in_range(r, "body mode count", body_i[2 * b + 1], 0, MAX_MODES))
+            goto fail;
         fx_body *body = &p->bodies[b];
         body->grounded = (int)body_i[2 * b];
         body->n_modes = (int)body_i[2 * b + 1];
@@ -234,7 +266,11 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
         body->mode_offset = modes;
         offset += body->n_dof;
         modes += body->n_modes;
-        if (offset > MAX_UNKNOWNS) { bad(r, "more coordinates than the kernel's dense limit %lld", (long long)(MAX_UNKNOWNS)); goto fail; }
+        if (offset > MAX_UNKNOWNS) {
+            bad(r, "more coordinates than the kernel's dense limit %lld",
+                (long long)(MAX_UNKNOWNS));
+            goto fail;
+        }
         nf += body_floats((uint64_t)body->n_modes);
     }
     p->n = offset;
@@ -246,13 +282,33 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
         int m = body->n_modes;
         const double *v = body_f;
         body->mass = *v++;
-        body->S0 = v; v += 3; body->A0 = v; v += 9; body->J0 = v; v += 9;
-        body->St = v; v += 3 * m; body->Sr = v; v += 3 * m;
-        body->Aq = v; v += 9 * m; body->Bq = v; v += 9 * m;
-        body->Cq = v; v += 9 * m * m; body->Dq = v; v += 3 * m * m;
-        body->K = v; v += m; body->D = v; v += m * m;
+        body->S0 = v;
+        v += 3;
+        body->A0 = v;
+        v += 9;
+        body->J0 = v;
+        v += 9;
+        body->St = v;
+        v += 3 * m;
+        body->Sr = v;
+        v += 3 * m;
+        body->Aq = v;
+        v += 9 * m;
+        body->Bq = v;
+        v += 9 * m;
+        body->Cq = v;
+        v += 9 * m * m;
+        body->Dq = v;
+        v += 3 * m * m;
+        body->K = v;
+        v += m;
+        body->D = v;
+        v += m * m;
         body_f = v;
-        if (!(body->mass > 0)) { bad(r, "body %d has no mass", b); goto fail; }
+        if (!(body->mass > 0)) {
+            bad(r, "body %d has no mass", b);
+            goto fail;
+        }
         int zero = 1;
         for (int k = 0; k < 3; ++k) zero &= body->S0[k] == 0;
         for (int k = 0; k < 9; ++k) zero &= body->A0[k] == 0;
@@ -268,7 +324,8 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
     uint64_t rates = 0;
     for (int k = 0; k < p->n_markers; ++k) {
         if (!in_range(r, "marker body", marker_i[2 * k], -1, p->n_bodies) ||
-            !in_range(r, "marker node flag", marker_i[2 * k + 1], 0, 2)) goto fail;
+            !in_range(r, "marker node flag", marker_i[2 * k + 1], 0, 2))
+            goto fail;
         fx_marker *mk = &p->markers[k];
         mk->body = (int)marker_i[2 * k];
         int m = mk->body >= 0 ? p->bodies[mk->body].n_modes : 0;
@@ -284,8 +341,14 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
     for (int k = 0; k < p->n_markers; ++k) {
         fx_marker *mk = &p->markers[k];
         int m = mk->body >= 0 ? p->bodies[mk->body].n_modes : 0;
-        mk->point = marker_f; mk->frame = marker_f + 3; marker_f += 12;
-        if (marker_i[2 * k + 1]) { mk->phi = marker_f; mk->psi = marker_f + 3 * m; marker_f += 6 * m; }
+        mk->point = marker_f;
+        mk->frame = marker_f + 3;
+        marker_f += 12;
+        if (marker_i[2 * k + 1]) {
+            mk->phi = marker_f;
+            mk->psi = marker_f + 3 * m;
+            marker_f += 6 * m;
+        }
         if (!mk->on_node) continue;
         /* frame_rates[i] = -skew(c0_i) Psi, c0_i the i-th frame column */
         mk->frame_rates = rate;
@@ -322,13 +385,20 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
             if (!in_range(r, "table length", signal_i[3 * k + 2], 1, 1 << 24) ||
                 !in_range(r, "table offset", signal_i[3 * k + 1], 0, (int64_t)tables->count) ||
                 !in_range(r, "table end", signal_i[3 * k + 1] + 2 * signal_i[3 * k + 2], 0,
-                          (int64_t)tables->count + 1)) goto fail;
+                          (int64_t)tables->count + 1))
+                goto fail;
             s->count = (int)signal_i[3 * k + 2];
             const double *t = (const double *)tables->data + signal_i[3 * k + 1];
             for (int i = 0; i < 2 * s->count; ++i)
-                if (!isfinite(t[i])) { bad(r, "table of signal %d holds a non-finite value", k); goto fail; }
+                if (!isfinite(t[i])) {
+                    bad(r, "table of signal %d holds a non-finite value", k);
+                    goto fail;
+                }
             for (int i = 1; i < s->count; ++i)
-                if (!(t[i] > t[i - 1])) { bad(r, "table times of signal %d do not increase", k); goto fail; }
+                if (!(t[i] > t[i - 1])) {
+                    bad(r, "table times of signal %d do not increase", k);
+                    goto fail;
+                }
             s->data = t;
         }
     }
@@ -344,9 +414,12 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
         if (!in_range(r, "joint kind", joint_i[4 * k], 0, 4) ||
             !in_range(r, "joint marker i", joint_i[4 * k + 1], 0, p->n_markers) ||
             !in_range(r, "joint marker j", joint_i[4 * k + 2], 0, p->n_markers) ||
-            !in_range(r, "joint motion signal", joint_i[4 * k + 3], -1, p->n_signals)) goto fail;
-        j->kind = (int)joint_i[4 * k]; j->marker_i = (int)joint_i[4 * k + 1];
-        j->marker_j = (int)joint_i[4 * k + 2]; j->motion = (int)joint_i[4 * k + 3];
+            !in_range(r, "joint motion signal", joint_i[4 * k + 3], -1, p->n_signals))
+            goto fail;
+        j->kind = (int)joint_i[4 * k];
+        j->marker_i = (int)joint_i[4 * k + 1];
+        j->marker_j = (int)joint_i[4 * k + 2];
+        j->motion = (int)joint_i[4 * k + 3];
         if (j->motion >= 0 && j->kind != FX_REVOLUTE && j->kind != FX_PRISMATIC) {
             bad(r, "joint %d has a prescribed motion but no single coordinate", k);
             goto fail;
@@ -357,15 +430,24 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
         p->markers[j->marker_i].dynamic = p->markers[j->marker_j].dynamic = 1;
     }
     p->n_rows = rows;
-    if (p->n_active > rows) { bad(r, "more active rows than constraint rows: %lld", (long long)(p->n_active)); goto fail; }
-    if (p->n + p->n_active > MAX_UNKNOWNS) { bad(r, "more unknowns than the kernel's dense limit %lld", (long long)(MAX_UNKNOWNS)); goto fail; }
+    if (p->n_active > rows) {
+        bad(r, "more active rows than constraint rows: %lld", (long long)(p->n_active));
+        goto fail;
+    }
+    if (p->n + p->n_active > MAX_UNKNOWNS) {
+        bad(r, "more unknowns than the kernel's dense limit %lld", (long long)(MAX_UNKNOWNS));
+        goto fail;
+    }
     const int64_t *active = ints(r, "active_rows", (uint64_t)p->n_active);
     if (!active) goto fail;
     p->active_rows = calloc((size_t)p->n_active + 1, sizeof(int));
     if (!p->active_rows) goto memory;
     for (int k = 0; k < p->n_active; ++k) {
         if (!in_range(r, "active row", active[k], 0, rows)) goto fail;
-        if (k && active[k] <= active[k - 1]) { bad(r, "active rows do not increase at item %d", k); goto fail; }
+        if (k && active[k] <= active[k - 1]) {
+            bad(r, "active rows do not increase at item %d", k);
+            goto fail;
+        }
         p->active_rows[k] = (int)active[k];
     }
 
@@ -378,13 +460,17 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
     for (int k = 0; k < p->n_loads; ++k) {
         fx_load *l = &p->loads[k];
         if (!in_range(r, "load kind", load_i[4 * k], 0, 4) ||
-            !in_range(r, "load marker i", load_i[4 * k + 1], 0, p->n_markers)) goto fail;
+            !in_range(r, "load marker i", load_i[4 * k + 1], 0, p->n_markers))
+            goto fail;
         l->kind = (int)load_i[4 * k];
         int two = l->kind == FX_JOINT_MOTOR || l->kind == FX_SPRING_DAMPER;
-        if (!in_range(r, "load marker j", load_i[4 * k + 2], two ? 0 : -1, two ? p->n_markers : 0) ||
+        if (!in_range(r, "load marker j", load_i[4 * k + 2], two ? 0 : -1,
+                      two ? p->n_markers : 0) ||
             !in_range(r, "load signal", load_i[4 * k + 3], l->kind == FX_SPRING_DAMPER ? -1 : 0,
-                      l->kind == FX_SPRING_DAMPER ? 0 : p->n_signals)) goto fail;
-        l->marker_i = (int)load_i[4 * k + 1]; l->marker_j = (int)load_i[4 * k + 2];
+                      l->kind == FX_SPRING_DAMPER ? 0 : p->n_signals))
+            goto fail;
+        l->marker_i = (int)load_i[4 * k + 1];
+        l->marker_j = (int)load_i[4 * k + 2];
         l->signal = (int)load_i[4 * k + 3];
         l->data = load_f + 3 * k;
         p->markers[l->marker_i].dynamic = 1;
@@ -398,15 +484,24 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
     const int64_t *controller_i = ints(r, "controller_i", 2);
     const double *controller_f = floats(r, "controller_f", 5);
     if (!p->input_start || !initial || !controller_i || !controller_f) goto fail;
-    p->q0 = initial; p->w0 = initial + q_size;
+    p->q0 = initial;
+    p->w0 = initial + q_size;
     if (p->has_controller) {
         if (!in_range(r, "controller sensor", controller_i[0], 0, p->n_sensors) ||
-            !in_range(r, "controller output", controller_i[1], 0, p->n_inputs)) goto fail;
-        if (!(controller_f[3] > 0)) { bad(r, "controller period must be > 0"); goto fail; }
+            !in_range(r, "controller output", controller_i[1], 0, p->n_inputs))
+            goto fail;
+        if (!(controller_f[3] > 0)) {
+            bad(r, "controller period must be > 0");
+            goto fail;
+        }
     }
-    p->controller_sensor = (int)controller_i[0]; p->controller_output = (int)controller_i[1];
-    p->kp = controller_f[0]; p->ki = controller_f[1]; p->kd = controller_f[2];
-    p->period = controller_f[3]; p->reference = controller_f[4];
+    p->controller_sensor = (int)controller_i[0];
+    p->controller_output = (int)controller_i[1];
+    p->kp = controller_f[0];
+    p->ki = controller_f[1];
+    p->kd = controller_f[2];
+    p->period = controller_f[3];
+    p->reference = controller_f[4];
 
     /* sensors */
     const int64_t *sensor_i = ints(r, "sensor_i", 5 * (uint64_t)p->n_sensors);
@@ -429,20 +524,31 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
         sensor_f += v[4];
         int ok = 1, need = 0;
         switch (s->kind) {
-        case FX_S_POSITION: case FX_S_VELOCITY: case FX_S_DISPLACEMENT: case FX_S_ACCELERATION:
-            ok = in_range(r, "sensor marker", v[1], 0, p->n_markers) && in_range(r, "sensor component", v[2], 0, 3);
+        case FX_S_POSITION:
+        case FX_S_VELOCITY:
+        case FX_S_DISPLACEMENT:
+        case FX_S_ACCELERATION:
+            ok = in_range(r, "sensor marker", v[1], 0, p->n_markers) &&
+                 in_range(r, "sensor component", v[2], 0, 3);
             need = s->kind == FX_S_DISPLACEMENT;
             break;
-        case FX_S_NODE_DISPLACEMENT: case FX_S_MODAL: case FX_S_BEAM_STRESS: case FX_S_SHELL_STRESS:
+        case FX_S_NODE_DISPLACEMENT:
+        case FX_S_MODAL:
+        case FX_S_BEAM_STRESS:
+        case FX_S_SHELL_STRESS:
             ok = in_range(r, "sensor body", v[1], 0, p->n_bodies);
             if (!ok) break;
             int m = p->bodies[v[1]].n_modes;
             if (s->kind == FX_S_MODAL) ok = in_range(r, "sensor mode", v[2], 0, m);
-            need = s->kind == FX_S_NODE_DISPLACEMENT ? m : s->kind == FX_S_BEAM_STRESS ? 6 * m :
-                   s->kind == FX_S_SHELL_STRESS ? 3 * m : 0;
+            need = s->kind == FX_S_NODE_DISPLACEMENT ? m
+                   : s->kind == FX_S_BEAM_STRESS     ? 6 * m
+                   : s->kind == FX_S_SHELL_STRESS    ? 3 * m
+                                                     : 0;
             break;
-        case FX_S_JOINT_ANGLE: case FX_S_JOINT_RATE:
-            ok = in_range(r, "sensor marker i", v[1], 0, p->n_markers) && in_range(r, "sensor marker j", v[2], 0, p->n_markers);
+        case FX_S_JOINT_ANGLE:
+        case FX_S_JOINT_RATE:
+            ok = in_range(r, "sensor marker i", v[1], 0, p->n_markers) &&
+                 in_range(r, "sensor marker j", v[2], 0, p->n_markers);
             break;
         case FX_S_INPUT:
             ok = in_range(r, "sensor input", v[1], 0, p->n_inputs);
@@ -455,8 +561,13 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
             break;
         }
         if (!ok) goto fail;
-        if (v[4] != need) { bad(r, "sensor %d carries the wrong number of values", k); goto fail; }
-        s->a = (int)v[1]; s->b = (int)v[2]; s->c = (int)v[3];
+        if (v[4] != need) {
+            bad(r, "sensor %d carries the wrong number of values", k);
+            goto fail;
+        }
+        s->a = (int)v[1];
+        s->b = (int)v[2];
+        s->c = (int)v[3];
     }
 
     /* names: inputs, then sensors */
@@ -479,8 +590,15 @@ fail:
 void fx_plant_free(fx_plant *p)
 {
     if (!p) return;
-    free(p->bodies); free(p->markers); free(p->joints); free(p->loads); free(p->signals);
-    free(p->sensors); free(p->active_rows); free(p->frame_rate_storage); free(p->input_names);
+    free(p->bodies);
+    free(p->markers);
+    free(p->joints);
+    free(p->loads);
+    free(p->signals);
+    free(p->sensors);
+    free(p->active_rows);
+    free(p->frame_rate_storage);
+    free(p->input_names);
     free(p->blob);
     free(p);
 }
@@ -488,13 +606,20 @@ void fx_plant_free(fx_plant *p)
 int fx_plant_count(const fx_plant *p, int what)
 {
     switch (what) {
-    case FX_COUNT_INPUTS: return p->n_inputs;
-    case FX_COUNT_SENSORS: return p->n_sensors;
-    case FX_COUNT_COORDINATES: return p->n;
-    case FX_COUNT_CONSTRAINTS: return p->n_active;
-    case FX_COUNT_MODES: return p->n_modes_total;
-    case FX_COUNT_POSITIONS: return 12 * p->n_bodies + p->n_modes_total;
-    default: return -1;
+    case FX_COUNT_INPUTS:
+        return p->n_inputs;
+    case FX_COUNT_SENSORS:
+        return p->n_sensors;
+    case FX_COUNT_COORDINATES:
+        return p->n;
+    case FX_COUNT_CONSTRAINTS:
+        return p->n_active;
+    case FX_COUNT_MODES:
+        return p->n_modes_total;
+    case FX_COUNT_POSITIONS:
+        return 12 * p->n_bodies + p->n_modes_total;
+    default:
+        return -1;
     }
 }
 

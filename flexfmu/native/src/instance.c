@@ -19,9 +19,6 @@ fx_status fx_fail(fx_instance *in, fx_status status, const char *format, ...)
 
 const char *fx_message(const fx_instance *in) { return in ? in->message : "no instance"; }
 
-/* Allocation list: every buffer of an instance, so that it is freed in one place. */
-typedef struct { double **slot; size_t count; } buffer;
-
 static int alloc_state(fx_state *s, const fx_plant *p, size_t q_size)
 {
     s->q = calloc(q_size + 1, sizeof(double));
@@ -36,7 +33,13 @@ static int alloc_state(fx_state *s, const fx_plant *p, size_t q_size)
 
 static void free_state(fx_state *s)
 {
-    free(s->q); free(s->q_eval); free(s->w); free(s->w_dot); free(s->acc); free(s->lam); free(s->held);
+    free(s->q);
+    free(s->q_eval);
+    free(s->w);
+    free(s->w_dot);
+    free(s->acc);
+    free(s->lam);
+    free(s->held);
 }
 
 void fx_instance_free(fx_instance *in)
@@ -46,13 +49,15 @@ void fx_instance_free(fx_instance *in)
     free_state(&in->trial);
     if (in->ms)
         for (int k = 0; k < in->n_ms; ++k) {
-            free(in->ms[k].Jp); free(in->ms[k].Jr); free(in->ms[k].Ju);
+            free(in->ms[k].Jp);
+            free(in->ms[k].Jr);
+            free(in->ms[k].Ju);
         }
     free(in->ms);
-    double *buffers[] = {in->inputs, in->M, in->f, in->phi_all, in->J_all, in->phi, in->J,
-                         in->Meval, in->Jeval, in->Jplus, in->Jminus, in->res, in->rhs, in->A,
-                         in->dq, in->acc_part, in->dqh, in->qtmp, in->Jtmp, in->vtmp, in->vtmp2,
-                         in->Kstiff, in->Kdamp};
+    double *buffers[] = {in->inputs, in->M,     in->f,     in->phi_all,  in->J_all,  in->phi,
+                         in->J,      in->Meval, in->Jeval, in->Jplus,    in->Jminus, in->res,
+                         in->rhs,    in->A,     in->dq,    in->acc_part, in->dqh,    in->qtmp,
+                         in->Jtmp,   in->vtmp,  in->vtmp2, in->Kstiff,   in->Kdamp};
     for (size_t k = 0; k < sizeof buffers / sizeof *buffers; ++k) free(buffers[k]);
     fx_saddle_free(&in->iteration);
     fx_saddle_free(&in->index1);
@@ -74,12 +79,12 @@ fx_status fx_reset(fx_instance *in)
     in->rho_inf = p->rho_inf;
     in->newton_tol = p->newton_tol;
     in->tolerance = p->tolerance;
-    in->reuse_lu = p->reuse_lu;
+    in->keep_factors = p->keep_factors;
     fx_set_coefficients(in);
     in->pid_integral = 0.0;
     in->pid_previous = 0.0;
     in->pid_has_previous = 0;
-    in->lu_valid = 0;
+    in->factors_valid = 0;
     in->eval_valid = 0;
     memset(&in->counters, 0, sizeof in->counters);
     in->message[0] = '\0';
@@ -89,22 +94,48 @@ fx_status fx_reset(fx_instance *in)
 fx_status fx_instance_new(const fx_plant *p, fx_instance **out, char *message, size_t message_size)
 {
     *out = NULL;
-    if (!p) { snprintf(message, message_size, "no plant"); return FX_ERROR_ARGUMENT; }
+    if (!p) {
+        snprintf(message, message_size, "no plant");
+        return FX_ERROR_ARGUMENT;
+    }
     fx_instance *in = calloc(1, sizeof *in);
-    if (!in) { snprintf(message, message_size, "out of memory"); return FX_ERROR_MEMORY; }
+    if (!in) {
+        snprintf(message, message_size, "out of memory");
+        return FX_ERROR_MEMORY;
+    }
     in->plant = p;
     size_t n = (size_t)p->n, nc = (size_t)p->n_active, N = n + nc;
     int max_m = 0;
-    for (int b = 0; b < p->n_bodies; ++b) if (p->bodies[b].n_modes > max_m) max_m = p->bodies[b].n_modes;
+    for (int b = 0; b < p->n_bodies; ++b)
+        if (p->bodies[b].n_modes > max_m) max_m = p->bodies[b].n_modes;
     in->q_size = 12 * (size_t)p->n_bodies + (size_t)p->n_modes_total;
     int ok = alloc_state(&in->state, p, in->q_size) && alloc_state(&in->trial, p, in->q_size);
-    struct { double **slot; size_t count; } buffers[] = {
-        {&in->inputs, (size_t)p->n_inputs}, {&in->M, n * n}, {&in->f, n},
-        {&in->phi_all, (size_t)p->n_rows}, {&in->J_all, (size_t)p->n_rows * n}, {&in->phi, nc},
-        {&in->J, nc * n}, {&in->Meval, n * n}, {&in->Jeval, nc * n}, {&in->Jplus, nc * n},
-        {&in->Jminus, nc * n}, {&in->res, n}, {&in->rhs, N}, {&in->A, n * n}, {&in->dq, n}, {&in->acc_part, n}, {&in->dqh, n},
-        {&in->qtmp, in->q_size}, {&in->Jtmp, 3 * n}, {&in->vtmp, 3 * (size_t)max_m},
-        {&in->vtmp2, 12 * (size_t)max_m}, {&in->Kstiff, n}, {&in->Kdamp, n * n}};
+    struct {
+        double **slot;
+        size_t count;
+    } buffers[] = {{&in->inputs, (size_t)p->n_inputs},
+                   {&in->M, n * n},
+                   {&in->f, n},
+                   {&in->phi_all, (size_t)p->n_rows},
+                   {&in->J_all, (size_t)p->n_rows * n},
+                   {&in->phi, nc},
+                   {&in->J, nc * n},
+                   {&in->Meval, n * n},
+                   {&in->Jeval, nc * n},
+                   {&in->Jplus, nc * n},
+                   {&in->Jminus, nc * n},
+                   {&in->res, n},
+                   {&in->rhs, N},
+                   {&in->A, n * n},
+                   {&in->dq, n},
+                   {&in->acc_part, n},
+                   {&in->dqh, n},
+                   {&in->qtmp, in->q_size},
+                   {&in->Jtmp, 3 * n},
+                   {&in->vtmp, 3 * (size_t)max_m},
+                   {&in->vtmp2, 12 * (size_t)max_m},
+                   {&in->Kstiff, n},
+                   {&in->Kdamp, n * n}};
     for (size_t k = 0; k < sizeof buffers / sizeof *buffers && ok; ++k)
         ok = (*buffers[k].slot = calloc(buffers[k].count + 1, sizeof(double))) != NULL;
     if (ok) ok = !fx_saddle_init(&in->iteration, p) && !fx_saddle_init(&in->index1, p);
@@ -125,12 +156,13 @@ fx_status fx_instance_new(const fx_plant *p, fx_instance **out, char *message, s
         snprintf(message, message_size, "out of memory creating an instance");
         return FX_ERROR_MEMORY;
     }
-    for (int b = 0; b < p->n_bodies; ++b) {     /* System.modal_matrices */
+    for (int b = 0; b < p->n_bodies; ++b) { /* System.modal_matrices */
         const fx_body *B = &p->bodies[b];
         int m = B->n_modes, first = B->offset + B->n_dof - m;
         for (int k = 0; k < m; ++k) {
             in->Kstiff[first + k] = B->K[k];
-            for (int l = 0; l < m; ++l) in->Kdamp[(size_t)(first + k) * n + first + l] = B->D[k * m + l];
+            for (int l = 0; l < m; ++l)
+                in->Kdamp[(size_t)(first + k) * n + first + l] = B->D[k * m + l];
         }
     }
     fx_status st = fx_reset(in);
@@ -144,41 +176,44 @@ fx_status fx_instance_new(const fx_plant *p, fx_instance **out, char *message, s
 }
 
 fx_status fx_set_solver(fx_instance *in, double step, double rho_inf, double newton_tol,
-                        double tolerance, int reuse_lu)
+                        double tolerance, int keep_factors)
 {
     if (!(isfinite(step) && step > 0))
         return fx_fail(in, FX_ERROR_ARGUMENT, "solver step %g s: it must be finite and > 0", step);
     if (!(rho_inf >= 0 && rho_inf <= 1))
         return fx_fail(in, FX_ERROR_ARGUMENT, "rho_inf %g: it must lie in [0, 1]", rho_inf);
     if (!(isfinite(newton_tol) && newton_tol > 0))
-        return fx_fail(in, FX_ERROR_ARGUMENT, "Newton tolerance %g: it must be finite and > 0", newton_tol);
+        return fx_fail(in, FX_ERROR_ARGUMENT, "Newton tolerance %g: it must be finite and > 0",
+                       newton_tol);
     if (!(isfinite(tolerance) && tolerance >= 0))
-        return fx_fail(in, FX_ERROR_ARGUMENT, "error tolerance %g: it must be finite and >= 0 (0: fixed step)", tolerance);
+        return fx_fail(in, FX_ERROR_ARGUMENT,
+                       "error tolerance %g: it must be finite and >= 0 (0: fixed step)", tolerance);
     in->tolerance = tolerance;
-    in->reuse_lu = reuse_lu != 0;
+    in->keep_factors = keep_factors != 0;
     in->h = in->h_max = step;
     in->rho_inf = rho_inf;
     in->newton_tol = newton_tol;
     fx_set_coefficients(in);
-    in->lu_valid = 0;
+    in->factors_valid = 0;
     return FX_OK;
 }
 
 void fx_solver_settings(const fx_instance *in, double *step, double *rho_inf, double *newton_tol,
-                        double *tolerance, int *reuse_lu)
+                        double *tolerance, int *keep_factors)
 {
     *step = in->h_max;
     *rho_inf = in->rho_inf;
     *newton_tol = in->newton_tol;
     *tolerance = in->tolerance;
-    *reuse_lu = in->reuse_lu;
+    *keep_factors = in->keep_factors;
 }
 
 fx_status fx_set_start_time(fx_instance *in, double t0)
 {
     if (!isfinite(t0)) return fx_fail(in, FX_ERROR_ARGUMENT, "start time %g s is not finite", t0);
     if (in->counters.steps || in->state.has_q_eval)
-        return fx_fail(in, FX_ERROR_ARGUMENT, "the start time can be set only before the first step");
+        return fx_fail(in, FX_ERROR_ARGUMENT,
+                       "the start time can be set only before the first step");
     in->state.t = t0;
     return fx_initial_accelerations(in);
 }
@@ -186,7 +221,8 @@ fx_status fx_set_start_time(fx_instance *in, double t0)
 fx_status fx_set_input(fx_instance *in, int k, double value)
 {
     if (k < 0 || k >= in->plant->n_inputs)
-        return fx_fail(in, FX_ERROR_ARGUMENT, "input index %d: the plant has %d inputs", k, in->plant->n_inputs);
+        return fx_fail(in, FX_ERROR_ARGUMENT, "input index %d: the plant has %d inputs", k,
+                       in->plant->n_inputs);
     if (!isfinite(value))
         return fx_fail(in, FX_ERROR_ARGUMENT, "input %s = %g rejected: inputs must be finite",
                        in->plant->input_names[k], value);
@@ -203,13 +239,17 @@ double fx_time(const fx_instance *in) { return in->state.t; }
 
 fx_status fx_advance_to(fx_instance *in, double t_end)
 {
-    if (!isfinite(t_end)) return fx_fail(in, FX_ERROR_ARGUMENT, "end time %g s is not finite", t_end);
+    if (!isfinite(t_end))
+        return fx_fail(in, FX_ERROR_ARGUMENT, "end time %g s is not finite", t_end);
     return fx_advance(in, t_end);
 }
 
 /* --- sensors (flexfmu/sim/plant.py, _sensor) ---------------------------------------------- */
 
-static double dot3(const double *a, const double *b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+static double dot3(const double *a, const double *b)
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
 
 /* System.energy: kinetic, gravitational, elastic (with springs) and total [J]. */
 static double energy(fx_instance *in, int component)
@@ -232,7 +272,8 @@ static double energy(fx_instance *in, int component)
             for (int l = 0; l < m; ++l) S[i] += B->St[i * m + l] * a[l];
         }
         for (int i = 0; i < 3; ++i)
-            gravity -= g[i] * (B->mass * r[i] + A[i * 3] * S[0] + A[i * 3 + 1] * S[1] + A[i * 3 + 2] * S[2]);
+            gravity -= g[i] * (B->mass * r[i] + A[i * 3] * S[0] + A[i * 3 + 1] * S[1] +
+                               A[i * 3 + 2] * S[2]);
         for (int l = 0; l < m; ++l) elastic += 0.5 * a[l] * B->K[l] * a[l];
     }
     for (int k = 0; k < p->n_loads; ++k) {
@@ -240,7 +281,8 @@ static double energy(fx_instance *in, int component)
         if (l->kind != FX_SPRING_DAMPER) continue;
         const double *pi = in->ms[l->marker_i].p, *pj = in->ms[l->marker_j].p;
         double d = sqrt((pj[0] - pi[0]) * (pj[0] - pi[0]) + (pj[1] - pi[1]) * (pj[1] - pi[1]) +
-                        (pj[2] - pi[2]) * (pj[2] - pi[2])) - l->data[2];
+                        (pj[2] - pi[2]) * (pj[2] - pi[2])) -
+                   l->data[2];
         elastic += 0.5 * l->data[0] * d * d;
     }
     double parts[4] = {kinetic, gravity, elastic, kinetic + gravity + elastic};
@@ -291,10 +333,14 @@ static double sensor_value(fx_instance *in, int k)
         fx_evaluate_marker(in, q, s->a);
         const fx_marker_state *ms = &in->ms[s->a];
         double v = 0;
-        for (int c = 0; c < ms->nb; ++c) v += ms->Jp[s->b * ms->nb + c] * w[p->bodies[body].offset + c];
+        for (int c = 0; c < ms->nb; ++c)
+            v += ms->Jp[s->b * ms->nb + c] * w[p->bodies[body].offset + c];
         return v;
     }
-    case FX_S_NODE_DISPLACEMENT: case FX_S_MODAL: case FX_S_BEAM_STRESS: case FX_S_SHELL_STRESS: {
+    case FX_S_NODE_DISPLACEMENT:
+    case FX_S_MODAL:
+    case FX_S_BEAM_STRESS:
+    case FX_S_SHELL_STRESS: {
         const double *a = fx_body_modes(p, q, s->a);
         int m = p->bodies[s->a].n_modes;
         if (s->kind == FX_S_MODAL) return a[s->b];
@@ -303,18 +349,20 @@ static double sensor_value(fx_instance *in, int k)
             for (int l = 0; l < m; ++l) v += s->data[l] * a[l];
             return v;
         }
-        double sig[6];                       /* (2 ends, 3) beam, or (3) shell components */
+        double sig[6]; /* (2 ends, 3) beam, or (3) shell components */
         int rows = s->kind == FX_S_BEAM_STRESS ? 6 : 3;
         for (int r = 0; r < rows; ++r) {
             sig[r] = 0;
             for (int l = 0; l < m; ++l) sig[r] += s->data[r * m + l] * a[l];
         }
-        if (s->kind == FX_S_SHELL_STRESS)    /* plane-stress von Mises */
+        if (s->kind == FX_S_SHELL_STRESS) /* plane-stress von Mises */
             return sqrt(sig[0] * sig[0] - sig[0] * sig[1] + sig[1] * sig[1] + 3 * sig[2] * sig[2]);
-        double e0 = fabs(sig[0]) + fabs(sig[1]) + fabs(sig[2]), e1 = fabs(sig[3]) + fabs(sig[4]) + fabs(sig[5]);
+        double e0 = fabs(sig[0]) + fabs(sig[1]) + fabs(sig[2]),
+               e1 = fabs(sig[3]) + fabs(sig[4]) + fabs(sig[5]);
         return e0 > e1 ? e0 : e1;
     }
-    case FX_S_JOINT_ANGLE: case FX_S_JOINT_RATE: {
+    case FX_S_JOINT_ANGLE:
+    case FX_S_JOINT_RATE: {
         fx_evaluate_marker(in, q, s->a);
         fx_evaluate_marker(in, q, s->b);
         const fx_marker_state *si = &in->ms[s->a], *sj = &in->ms[s->b];
@@ -326,8 +374,12 @@ static double sensor_value(fx_instance *in, int k)
         double rel[3] = {0, 0, 0};
         int bi = p->markers[s->a].body, bj = p->markers[s->b].body;
         for (int r = 0; r < 3; ++r) {
-            if (bj >= 0) for (int c = 0; c < sj->nb; ++c) rel[r] += sj->Jr[r * sj->nb + c] * w[p->bodies[bj].offset + c];
-            if (bi >= 0) for (int c = 0; c < si->nb; ++c) rel[r] -= si->Jr[r * si->nb + c] * w[p->bodies[bi].offset + c];
+            if (bj >= 0)
+                for (int c = 0; c < sj->nb; ++c)
+                    rel[r] += sj->Jr[r * sj->nb + c] * w[p->bodies[bj].offset + c];
+            if (bi >= 0)
+                for (int c = 0; c < si->nb; ++c)
+                    rel[r] -= si->Jr[r * si->nb + c] * w[p->bodies[bi].offset + c];
         }
         double zi[3] = {si->C[2], si->C[5], si->C[8]};
         return dot3(zi, rel);
@@ -388,7 +440,8 @@ fx_status fx_run_events(fx_instance *in, const double *times, const int *flags, 
         fx_status st = fx_advance_to(in, times[k]);
         if (st) return st;
         if ((flags[k] & FX_EVENT_CONTROL) && p->has_controller)
-            in->inputs[p->controller_output] = pid_update(in, sensor_value(in, p->controller_sensor));
+            in->inputs[p->controller_output] =
+                pid_update(in, sensor_value(in, p->controller_sensor));
         if (!(flags[k] & FX_EVENT_RECORD)) continue;
         size_t row = (*rows)++;
         fx_sensors(in, values + row * (size_t)p->n_sensors);
@@ -407,10 +460,21 @@ size_t fx_state_size(const fx_instance *in)
     return 8 + 2 * in->q_size + 3 * (size_t)p->n + (size_t)p->n_active + 2 * (size_t)p->n_inputs;
 }
 
-typedef struct { double *at; size_t pos; } cursor;
+typedef struct {
+    double *at;
+    size_t pos;
+} cursor;
 
-static void put(cursor *c, const double *v, size_t n) { memcpy(c->at + c->pos, v, n * sizeof(double)); c->pos += n; }
-static void take(cursor *c, double *v, size_t n) { memcpy(v, c->at + c->pos, n * sizeof(double)); c->pos += n; }
+static void put(cursor *c, const double *v, size_t n)
+{
+    memcpy(c->at + c->pos, v, n * sizeof(double));
+    c->pos += n;
+}
+static void take(cursor *c, double *v, size_t n)
+{
+    memcpy(v, c->at + c->pos, n * sizeof(double));
+    c->pos += n;
+}
 
 fx_status fx_get_state(const fx_instance *in, double *out, size_t size)
 {
@@ -420,10 +484,17 @@ fx_status fx_get_state(const fx_instance *in, double *out, size_t size)
     size_t n = (size_t)p->n;
     double scalars[] = {s->t, in->h};
     cursor c = {out, 0};
-    put(&c, scalars, 2); put(&c, s->q, in->q_size); put(&c, s->w, n); put(&c, s->w_dot, n);
-    put(&c, s->acc, n); put(&c, s->lam, (size_t)p->n_active); put(&c, s->held, (size_t)p->n_inputs);
+    put(&c, scalars, 2);
+    put(&c, s->q, in->q_size);
+    put(&c, s->w, n);
+    put(&c, s->w_dot, n);
+    put(&c, s->acc, n);
+    put(&c, s->lam, (size_t)p->n_active);
+    put(&c, s->held, (size_t)p->n_inputs);
     double newton[] = {s->newton_rate, (double)s->rate_age, (double)s->has_q_eval};
-    put(&c, newton, 3); put(&c, s->q_eval, in->q_size); put(&c, in->inputs, (size_t)p->n_inputs);
+    put(&c, newton, 3);
+    put(&c, s->q_eval, in->q_size);
+    put(&c, in->inputs, (size_t)p->n_inputs);
     double pid[] = {in->pid_integral, in->pid_previous, (double)in->pid_has_previous};
     put(&c, pid, 3);
     (void)c;
@@ -434,29 +505,37 @@ fx_status fx_set_state(fx_instance *in, const double *v, size_t size)
 {
     const fx_plant *p = in->plant;
     if (size != fx_state_size(in))
-        return fx_fail(in, FX_ERROR_ARGUMENT, "state of %zu values; this plant's has %zu", size, fx_state_size(in));
-    size_t n = (size_t)p->n, newton = 2 + in->q_size + 3 * n + (size_t)p->n_active + (size_t)p->n_inputs;
+        return fx_fail(in, FX_ERROR_ARGUMENT, "state of %zu values; this plant's has %zu", size,
+                       fx_state_size(in));
+    size_t n = (size_t)p->n,
+           newton = 2 + in->q_size + 3 * n + (size_t)p->n_active + (size_t)p->n_inputs;
     for (size_t k = 0; k < size; ++k)
-        if (k != newton && !isfinite(v[k]))      /* the Newton rate may be NaN: not measured */
+        if (k != newton && !isfinite(v[k])) /* the Newton rate may be NaN: not measured */
             return fx_fail(in, FX_ERROR_ARGUMENT, "state value %zu is not finite", k);
     if (!(v[1] > 0) || v[newton + 1] < 0 || v[newton + 1] != floor(v[newton + 1]) ||
         (v[newton + 2] != 0 && v[newton + 2] != 1) || (v[size - 1] != 0 && v[size - 1] != 1))
-        return fx_fail(in, FX_ERROR_ARGUMENT, "the state's step, counters or flags are out of range");
+        return fx_fail(in, FX_ERROR_ARGUMENT,
+                       "the state's step, counters or flags are out of range");
     fx_state *s = &in->state;
     cursor c = {(double *)v, 2};
     s->t = v[0];
     in->h = v[1];
-    take(&c, s->q, in->q_size); take(&c, s->w, n); take(&c, s->w_dot, n); take(&c, s->acc, n);
-    take(&c, s->lam, (size_t)p->n_active); take(&c, s->held, (size_t)p->n_inputs);
+    take(&c, s->q, in->q_size);
+    take(&c, s->w, n);
+    take(&c, s->w_dot, n);
+    take(&c, s->acc, n);
+    take(&c, s->lam, (size_t)p->n_active);
+    take(&c, s->held, (size_t)p->n_inputs);
     s->newton_rate = v[c.pos];
     s->rate_age = (int)v[c.pos + 1];
     s->has_q_eval = v[c.pos + 2] != 0;
     c.pos += 3;
-    take(&c, s->q_eval, in->q_size); take(&c, in->inputs, (size_t)p->n_inputs);
+    take(&c, s->q_eval, in->q_size);
+    take(&c, in->inputs, (size_t)p->n_inputs);
     in->pid_integral = v[c.pos];
     in->pid_previous = v[c.pos + 1];
     in->pid_has_previous = v[c.pos + 2] != 0;
-    in->lu_valid = 0;
+    in->factors_valid = 0;
     in->eval_valid = 0;
     return FX_OK;
 }

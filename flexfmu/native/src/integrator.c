@@ -1,20 +1,21 @@
-/* Generalized-alpha for the index-3 DAE on the Lie group R^3 x SO(3) x R^m, with Newton,
- * LU reuse, error-controlled steps and the input jump: the method of
- * flexfmu/integrate/generalized_alpha.py (Arnold & Bruls 2007; Bruls, Cardona & Arnold
- * 2012; Chung & Hulbert 1993), step for step. */
+/* Generalized-alpha for the index-3 DAE on the Lie group R^3 x SO(3) x R^m, with Newton
+ * (the factors kept over iterations, and over steps on request), error-controlled steps and
+ * the input jump: the method of flexfmu/integrate/generalized_alpha.py (Arnold & Bruls
+ * 2007; Bruls, Cardona & Arnold 2012; Chung & Hulbert 1993), step for step. */
 #include <math.h>
 #include <string.h>
 
 #include "kernel.h"
 
-#define SLOW_CONTRACTION 0.1    /* |delta_k| / |delta_k-1| above which the LU is renewed */
-#define RATE_MAX_AGE 10         /* steps a measured contraction rate is trusted for */
-#define MIN_STEP 1e-9           /* s */
+#define SLOW_CONTRACTION 0.1  /* |delta_k| / |delta_k-1| above which the factors are renewed */
+#define RATE_MAX_AGE     10   /* steps a measured contraction rate is trusted for */
+#define MIN_STEP         1e-9 /* s */
 
 static double max_abs(const double *v, int n)
 {
     double m = 0.0;
-    for (int i = 0; i < n; ++i) if (fabs(v[i]) > m) m = fabs(v[i]);
+    for (int i = 0; i < n; ++i)
+        if (fabs(v[i]) > m) m = fabs(v[i]);
     return m;
 }
 
@@ -33,8 +34,10 @@ static fx_status solve_index1(fx_instance *in, const double *M, const double *J,
                               double t)
 {
     if (fx_saddle_factor(&in->index1, M, J))
-        return fx_fail(in, FX_ERROR_SOLVER, "t = %.6g s: singular [[M, J^T], [J, 0]]: redundant "
-                       "constraints or a body without mass", t);
+        return fx_fail(in, FX_ERROR_SOLVER,
+                       "t = %.6g s: singular [[M, J^T], [J, 0]]: redundant "
+                       "constraints or a body without mass",
+                       t);
     fx_saddle_solve(&in->index1, rhs);
     return FX_OK;
 }
@@ -62,7 +65,8 @@ fx_status fx_index1(fx_instance *in, const double *q, const double *w, double t,
         for (int r = 0; r < nc; ++r) {
             double jdot_w = 0;
             for (int c = 0; c < n; ++c)
-                jdot_w += (in->Jplus[(size_t)r * n + c] - in->Jminus[(size_t)r * n + c]) / (2 * eps) * w[c];
+                jdot_w += (in->Jplus[(size_t)r * n + c] - in->Jminus[(size_t)r * n + c]) /
+                          (2 * eps) * w[c];
             out[n + r] = -(jdot_w + out[n + r]);
         }
         fx_marker_states(in, q, 1);
@@ -108,7 +112,10 @@ static fx_status input_jump(fx_instance *in)
     for (int i = 0; i < n; ++i) rhs[i] -= before[i];
     fx_status st = solve_index1(in, in->Meval, in->Jeval, rhs, s->t);
     if (st) return st;
-    for (int i = 0; i < n; ++i) { s->w_dot[i] += rhs[i]; s->acc[i] += rhs[i]; }
+    for (int i = 0; i < n; ++i) {
+        s->w_dot[i] += rhs[i];
+        s->acc[i] += rhs[i];
+    }
     for (int r = 0; r < nc; ++r) s->lam[r] += rhs[n + r];
     memcpy(s->held, in->inputs, (size_t)p->n_inputs * sizeof(double));
     return FX_OK;
@@ -122,7 +129,7 @@ static fx_status factorize(fx_instance *in, const double *M, const double *J, do
     const fx_plant *p = in->plant;
     int n = p->n;
     double c = (in->gamma / (h * in->beta)) / bprime;
-    for (int b = 0; b < p->n_bodies; ++b) {          /* only the bodies' blocks are read */
+    for (int b = 0; b < p->n_bodies; ++b) { /* only the bodies' blocks are read */
         int o = p->bodies[b].offset, nb = p->bodies[b].n_dof;
         for (int i = o; i < o + nb; ++i) {
             for (int j = o; j < o + nb; ++j)
@@ -132,12 +139,14 @@ static fx_status factorize(fx_instance *in, const double *M, const double *J, do
     }
     in->counters.factorizations++;
     if (fx_saddle_factor(&in->iteration, in->A, J)) {
-        in->lu_valid = 0;
-        return fx_fail(in, FX_ERROR_SOLVER, "singular iteration matrix at h = %.3g s (redundant "
-                       "or inconsistent constraints)", h);
+        in->factors_valid = 0;
+        return fx_fail(in, FX_ERROR_SOLVER,
+                       "singular iteration matrix at h = %.3g s (redundant "
+                       "or inconsistent constraints)",
+                       h);
     }
-    in->lu_valid = 1;
-    in->lu_h = h;
+    in->factors_valid = 1;
+    in->factors_h = h;
     return FX_OK;
 }
 
@@ -162,10 +171,10 @@ static fx_status attempt(fx_instance *in, double h, double *err)
     double scale = 0;
     for (int i = 0; i < n; ++i) scale = fmax(scale, fabs(h * dq[i]));
     scale += 1.0;
-    int use_rate = !in->reuse_lu, trusted = use_rate && s->rate_age < RATE_MAX_AGE;
+    int use_rate = !in->keep_factors, trusted = use_rate && s->rate_age < RATE_MAX_AGE;
     double rate = trusted ? s->newton_rate : NAN, previous = -1.0;
     int age = trusted ? s->rate_age + 1 : 0, converged = 0;
-    if (!in->reuse_lu) in->lu_valid = 0;
+    if (!in->keep_factors) in->factors_valid = 0;
     in->eval_valid = 0;
     for (int it = 0; it < p->max_iterations; ++it) {
         for (int i = 0; i < n; ++i) {
@@ -179,7 +188,7 @@ static fx_status attempt(fx_instance *in, double h, double *err)
         fx_mass_and_forces(in, tr->q_eval, w, t1, in->inputs, M, in->f);
         fx_constraints(in, t1, in->inputs, in->phi, J);
         double check = 0;
-        for (int b = 0; b < p->n_bodies; ++b) {     /* M w_dot - f + J^T lambda; M by blocks */
+        for (int b = 0; b < p->n_bodies; ++b) { /* M w_dot - f + J^T lambda; M by blocks */
             int o = p->bodies[b].offset, nb = p->bodies[b].n_dof;
             for (int i = o; i < o + nb; ++i) {
                 double r = -in->f[i];
@@ -193,8 +202,12 @@ static fx_status attempt(fx_instance *in, double h, double *err)
         }
         for (int i = 0; i < n; ++i) check += in->res[i];
         for (int k = 0; k < nc; ++k) check += in->phi[k];
-        if (!isfinite(check)) { in->lu_valid = 0; return fx_fail(in, FX_ERROR_SOLVER, "t = %.6g s: non-finite residual in Newton iteration %d", t1, it); }
-        if (!in->lu_valid || in->lu_h != h) {
+        if (!isfinite(check)) {
+            in->factors_valid = 0;
+            return fx_fail(in, FX_ERROR_SOLVER,
+                           "t = %.6g s: non-finite residual in Newton iteration %d", t1, it);
+        }
+        if (!in->factors_valid || in->factors_h != h) {
             fx_status st = factorize(in, M, J, h, bprime);
             if (st) return st;
         }
@@ -205,17 +218,25 @@ static fx_status attempt(fx_instance *in, double h, double *err)
         for (int i = 0; i < n; ++i) dq[i] += rhs[i] / h;
         for (int k = 0; k < nc; ++k) lam[k] += bprime * rhs[n + k];
         double size = max_abs(rhs, n);
-        if (previous >= 0 && use_rate) { rate = size / previous; age = 0; }
+        if (previous >= 0 && use_rate) {
+            rate = size / previous;
+            age = 0;
+        }
         /* remaining error about rate / (1 - rate) |delta| (Hairer & Wanner II, IV.8) */
         double tol = in->newton_tol * scale;
-        if (size <= tol || (rate < SLOW_CONTRACTION && rate / (1 - rate) * size <= tol)) { converged = 1; break; }
-        if (previous >= 0 && size > SLOW_CONTRACTION * previous) in->lu_valid = 0;
+        if (size <= tol || (rate < SLOW_CONTRACTION && rate / (1 - rate) * size <= tol)) {
+            converged = 1;
+            break;
+        }
+        if (previous >= 0 && size > SLOW_CONTRACTION * previous) in->factors_valid = 0;
         previous = size;
     }
     if (!converged) {
-        in->lu_valid = 0;
-        return fx_fail(in, FX_ERROR_SOLVER, "t = %.6g s: Newton did not converge in %d iterations "
-                       "(step %.3g s)", t1, p->max_iterations, h);
+        in->factors_valid = 0;
+        return fx_fail(in, FX_ERROR_SOLVER,
+                       "t = %.6g s: Newton did not converge in %d iterations "
+                       "(step %.3g s)",
+                       t1, p->max_iterations, h);
     }
     double check = 0;
     for (int i = 0; i < n; ++i) {
@@ -226,11 +247,13 @@ static fx_status attempt(fx_instance *in, double h, double *err)
         check += w[i] + w_dot[i];
     }
     for (int k = 0; k < nc; ++k) check += lam[k];
-    if (!isfinite(check)) return fx_fail(in, FX_ERROR_SOLVER, "t = %.6g s: the step produced non-finite values", t1);
+    if (!isfinite(check))
+        return fx_fail(in, FX_ERROR_SOLVER, "t = %.6g s: the step produced non-finite values", t1);
     *err = 0.0;
     if (in->tolerance > 0) {
         double e = 0;
-        for (int i = 0; i < n; ++i) e = fmax(e, fabs(h * h * fabs(beta - 1.0 / 6.0) * (w_dot[i] - s->w_dot[i])));
+        for (int i = 0; i < n; ++i)
+            e = fmax(e, fabs(h * h * fabs(beta - 1.0 / 6.0) * (w_dot[i] - s->w_dot[i])));
         *err = e / (in->tolerance * (1.0 + max_abs(dqh, n)));
     }
     fx_retract(p, s->q, dqh, tr->q);
@@ -247,7 +270,7 @@ static void accept(fx_instance *in)
     fx_state t = in->state;
     in->state = in->trial;
     in->trial = t;
-    in->eval_valid = 1;        /* Meval, Jeval were formed at the new state's q_eval */
+    in->eval_valid = 1; /* Meval, Jeval were formed at the new state's q_eval */
     in->counters.steps++;
 }
 
@@ -268,8 +291,10 @@ static fx_status controlled_step(fx_instance *in, double remaining)
         in->counters.rejected++;
         in->h = h * (isfinite(err) ? fmax(0.2, 0.9 * pow(err, -1.0 / 3.0)) : 0.25);
         if (in->h < MIN_STEP)
-            return fx_fail(in, FX_ERROR_SOLVER, "t = %.6g s: step size fell below %g s (error "
-                           "%.3g times the tolerance)", in->state.t, MIN_STEP, err);
+            return fx_fail(in, FX_ERROR_SOLVER,
+                           "t = %.6g s: step size fell below %g s (error "
+                           "%.3g times the tolerance)",
+                           in->state.t, MIN_STEP, err);
     }
 }
 
@@ -286,13 +311,17 @@ fx_status fx_advance(fx_instance *in, double t_end)
     while (in->state.t < t_end - 1e-12 * fmax(1.0, fabs(t_end))) {
         double remaining = t_end - in->state.t;
         fx_status st;
-        if (in->tolerance > 0) st = controlled_step(in, remaining);
+        if (in->tolerance > 0)
+            st = controlled_step(in, remaining);
         else {
             double err;
             st = attempt(in, fmin(in->h, remaining), &err);
             if (!st) accept(in);
         }
-        if (st) { in->eval_valid = 0; return st; }
+        if (st) {
+            in->eval_valid = 0;
+            return st;
+        }
     }
     return FX_OK;
 }

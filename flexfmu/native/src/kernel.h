@@ -13,47 +13,69 @@
  * modal coordinates; rigid when m = 0. Invariants about the frame origin (Shabana ch. 5),
  * flattened as in BodyModel.__post_init__. */
 typedef struct {
-    int grounded;       /* frame fixed to ground: only the m modal coordinates move */
-    int at_centre;      /* rigid, frame at the centre of mass: constant M, Euler's equations */
+    int grounded;  /* frame fixed to ground: only the m modal coordinates move */
+    int at_centre; /* rigid, frame at the centre of mass: constant M, Euler's equations */
     int n_modes, n_dof;
-    int offset;         /* first velocity coordinate of the body in w */
-    int mode_offset;    /* first modal coordinate of the body in the concatenated a */
+    int offset;      /* first velocity coordinate of the body in w */
+    int mode_offset; /* first modal coordinate of the body in the concatenated a */
     double mass;
-    const double *S0, *A0, *J0;  /* (3,), (3, 3), (3, 3) */
-    const double *St, *Sr;       /* (3, m) */
-    const double *Aq, *Bq;       /* (m, 9): first_moment_q, inertia_q + its transpose */
-    const double *Cq;            /* (m, m * 9): inertia_qq symmetrised in k, l */
-    const double *Dq;            /* (m, 3 m): rotation_coupling_q */
-    const double *K, *D;         /* modal stiffness (m,) and damping (m, m) */
+    const double *S0, *A0, *J0; /* (3,), (3, 3), (3, 3) */
+    const double *St, *Sr;      /* (3, m) */
+    const double *Aq, *Bq;      /* (m, 9): first_moment_q, inertia_q + its transpose */
+    const double *Cq;           /* (m, m * 9): inertia_qq symmetrised in k, l */
+    const double *Dq;           /* (m, 3 m): rotation_coupling_q */
+    const double *K, *D;        /* modal stiffness (m,) and damping (m, m) */
 } fx_body;
 
 typedef struct {
-    int body;               /* -1: ground */
-    int on_node;            /* moves with the modes (linear FFRF node marker) */
-    int dynamic;            /* used by a joint or a load: evaluated in every Newton iteration */
-    const double *point;    /* (3,) body axes [m] */
-    const double *frame;    /* (3, 3) axes in body axes, columns */
-    const double *phi, *psi;/* (3, m) node translation and rotation shapes */
-    double *frame_rates;    /* (3 columns, 3, m): d c_i / d a = -skew(c0_i) Psi */
+    int body;                /* -1: ground */
+    int on_node;             /* moves with the modes (linear FFRF node marker) */
+    int dynamic;             /* used by a joint or a load: evaluated in every Newton iteration */
+    const double *point;     /* (3,) body axes [m] */
+    const double *frame;     /* (3, 3) axes in body axes, columns */
+    const double *phi, *psi; /* (3, m) node translation and rotation shapes */
+    double *frame_rates;     /* (3 columns, 3, m): d c_i / d a = -skew(c0_i) Psi */
 } fx_marker;
 
 enum { FX_FIXED = 0, FX_REVOLUTE = 1, FX_SPHERICAL = 2, FX_PRISMATIC = 3 };
-typedef struct { int kind, marker_i, marker_j, motion, first_row, n_rows; } fx_joint;
+typedef struct {
+    int kind, marker_i, marker_j, motion, first_row, n_rows;
+} fx_joint;
 
 enum { FX_FORCE = 0, FX_TORQUE = 1, FX_JOINT_MOTOR = 2, FX_SPRING_DAMPER = 3 };
-typedef struct { int kind, marker_i, marker_j, signal; const double *data; } fx_load;
+typedef struct {
+    int kind, marker_i, marker_j, signal;
+    const double *data;
+} fx_load;
 
 enum { FX_CONSTANT = 0, FX_STEP = 1, FX_SINE = 2, FX_TABLE = 3, FX_INPUT = 4 };
-typedef struct { int kind, index, count; const double *data; } fx_signal;
+typedef struct {
+    int kind, index, count;
+    const double *data;
+} fx_signal;
 
-enum { FX_S_POSITION = 0, FX_S_VELOCITY = 1, FX_S_DISPLACEMENT = 2, FX_S_NODE_DISPLACEMENT = 3,
-       FX_S_MODAL = 4, FX_S_JOINT_ANGLE = 5, FX_S_JOINT_RATE = 6, FX_S_INPUT = 7,
-       FX_S_BEAM_STRESS = 8, FX_S_SHELL_STRESS = 9, FX_S_ENERGY = 10, FX_S_REACTION = 11,
-       FX_S_ACCELERATION = 12 };
-typedef struct { int kind, a, b, c; const double *data; } fx_sensor;
+enum {
+    FX_S_POSITION = 0,
+    FX_S_VELOCITY = 1,
+    FX_S_DISPLACEMENT = 2,
+    FX_S_NODE_DISPLACEMENT = 3,
+    FX_S_MODAL = 4,
+    FX_S_JOINT_ANGLE = 5,
+    FX_S_JOINT_RATE = 6,
+    FX_S_INPUT = 7,
+    FX_S_BEAM_STRESS = 8,
+    FX_S_SHELL_STRESS = 9,
+    FX_S_ENERGY = 10,
+    FX_S_REACTION = 11,
+    FX_S_ACCELERATION = 12
+};
+typedef struct {
+    int kind, a, b, c;
+    const double *data;
+} fx_sensor;
 
 struct fx_plant {
-    void *blob;             /* the image's float and integer data, owned */
+    void *blob; /* the image's float and integer data, owned */
     int n_bodies, n_markers, n_joints, n_loads, n_signals, n_inputs, n_sensors;
     int n, n_rows, n_active, n_modes_total;
     fx_body *bodies;
@@ -65,10 +87,10 @@ struct fx_plant {
     int *active_rows;
     const double *gravity;
     int gravity_on;
-    double step, rho_inf, newton_tol, tolerance;   /* tolerance 0: fixed step */
-    int max_iterations, reuse_lu;
+    double step, rho_inf, newton_tol, tolerance; /* tolerance 0: fixed step */
+    int max_iterations, keep_factors;
     const double *input_start;
-    const double *q0, *w0;  /* per body r (3), A (9), a (m); then w (n) */
+    const double *q0, *w0; /* per body r (3), A (9), a (m); then w (n) */
     int has_controller, controller_sensor, controller_output;
     double kp, ki, kd, period, reference;
     char **input_names, **sensor_names;
@@ -78,58 +100,58 @@ struct fx_plant {
 /* A factored saddle-point matrix [[A, J^T], [J, 0]], A block-diagonal by bodies (saddle.c). */
 typedef struct {
     const fx_plant *p;
-    double *L;              /* the bodies' Cholesky factors U_b = L_b^T, packed block after block */
-    double *W;              /* per body (L_b^-1 J_b^T)^T over the rows that touch it, packed */
-    double *S;              /* Cholesky factor of J A^-1 J^T (nc, nc) */
-    int *rows, *n_rows;     /* per body the constraint rows that touch it, and how many */
-    double *u;              /* scratch (n + nc) */
+    double *L;          /* the bodies' Cholesky factors U_b = L_b^T, packed block after block */
+    double *W;          /* per body (L_b^-1 J_b^T)^T over the rows that touch it, packed */
+    double *S;          /* Cholesky factor of J A^-1 J^T (nc, nc) */
+    int *rows, *n_rows; /* per body the constraint rows that touch it, and how many */
+    double *u;          /* scratch (n + nc) */
 } fx_saddle;
 
 /* Positions: per body r (3), A (9), a (m), packed in one array of q_size. */
 typedef struct {
-    double p[3], C[9];      /* global position and axes (columns) */
-    double *Jp, *Jr;        /* (3, nb) */
-    double *Ju;             /* (3 columns, 3, nb) */
+    double p[3], C[9]; /* global position and axes (columns) */
+    double *Jp, *Jr;   /* (3, nb) */
+    double *Ju;        /* (3 columns, 3, nb) */
     int nb;
 } fx_marker_state;
 
 typedef struct {
     double t;
-    double *q, *w, *w_dot, *acc, *lam, *held;   /* held: the inputs w_dot, acc belong to */
+    double *q, *w, *w_dot, *acc, *lam, *held; /* held: the inputs w_dot, acc belong to */
     double newton_rate;
     int rate_age;
     int has_q_eval;
-    double *q_eval;         /* the last Newton iterate's positions */
+    double *q_eval; /* the last Newton iterate's positions */
 } fx_state;
 
 struct fx_instance {
     const fx_plant *plant;
     char message[FX_MESSAGE_SIZE];
     size_t q_size;
-    double h, h_max, rho_inf, newton_tol;   /* h: the current step (changes with control) */
-    double tolerance;                       /* local error tolerance, 0: fixed step */
-    int reuse_lu;                           /* keep the iteration matrix's LU across steps */
+    double h, h_max, rho_inf, newton_tol; /* h: the current step (changes with control) */
+    double tolerance;                     /* local error tolerance, 0: fixed step */
+    int keep_factors;                     /* keep the iteration matrix's factors across steps */
     double am, af, gamma, beta;
-    fx_state state, trial;                  /* trial: the step being attempted */
-    double *inputs;                         /* the inputs set for the next step */
+    fx_state state, trial; /* trial: the step being attempted */
+    double *inputs;        /* the inputs set for the next step */
     double pid_integral, pid_previous;
     int pid_has_previous;
     fx_counters counters;
     /* workspace */
-    fx_marker_state *ms;    /* marker states at the configuration last evaluated */
-    int n_ms;               /* their count (freeing an instance reads nothing of the plant) */
-    double *M, *f;          /* (n, n), (n,) */
-    double *phi_all, *J_all;/* all constraint rows (n_rows,), (n_rows, n) */
-    double *phi, *J;        /* the active rows (nc,), (nc, n) */
-    double *Meval, *Jeval;  /* M and Phi_q of the last Newton iterate (the input jump's) */
-    double *Jplus, *Jminus; /* Phi_q at q moved by +-eps w (J_dot w at the start) */
-    double *res, *rhs;      /* (n,), (n + nc,) */
-    double *A;              /* the iteration matrix's (1, 1) block M + gamma'/beta' D + K/beta' */
-    fx_saddle iteration;    /* the Newton iteration matrix, factored */
-    fx_saddle index1;       /* [[M, J^T], [J, 0]] of an index-1 solve, factored */
-    int lu_valid;           /* iteration holds the factors for the step lu_h */
-    double lu_h;
-    int eval_valid;         /* Meval, Jeval belong to state.q_eval (or q) */
+    fx_marker_state *ms;     /* marker states at the configuration last evaluated */
+    int n_ms;                /* their count (freeing an instance reads nothing of the plant) */
+    double *M, *f;           /* (n, n), (n,) */
+    double *phi_all, *J_all; /* all constraint rows (n_rows,), (n_rows, n) */
+    double *phi, *J;         /* the active rows (nc,), (nc, n) */
+    double *Meval, *Jeval;   /* M and Phi_q of the last Newton iterate (the input jump's) */
+    double *Jplus, *Jminus;  /* Phi_q at q moved by +-eps w (J_dot w at the start) */
+    double *res, *rhs;       /* (n,), (n + nc,) */
+    double *A;               /* the iteration matrix's (1, 1) block M + gamma'/beta' D + K/beta' */
+    fx_saddle iteration;     /* the Newton iteration matrix, factored */
+    fx_saddle index1;        /* [[M, J^T], [J, 0]] of an index-1 solve, factored */
+    int factors_valid;       /* iteration holds the factors for the step factors_h */
+    double factors_h;
+    int eval_valid; /* Meval, Jeval belong to state.q_eval (or q) */
     double *dq, *acc_part, *dqh, *qtmp;
     double *Jtmp;           /* 3 n */
     double *vtmp, *vtmp2;   /* per-body blocks: 3 m and 12 m */
@@ -155,8 +177,7 @@ void fx_evaluate_marker(fx_instance *in, const double *q, int k);
 void fx_marker_position(const fx_plant *p, const double *q, int k, double *out);
 void fx_mass_and_forces(fx_instance *in, const double *q, const double *w, double t,
                         const double *inputs, double *M, double *f);
-void fx_load_forces(fx_instance *in, const double *w, double t, const double *inputs,
-                    double *f);
+void fx_load_forces(fx_instance *in, const double *w, double t, const double *inputs, double *f);
 void fx_constraints(fx_instance *in, double t, const double *inputs, double *phi, double *J);
 void fx_constraint_time_derivatives(const fx_plant *p, double t, double *dtt);
 double fx_signal_value(const fx_plant *p, int k, double t, const double *inputs);

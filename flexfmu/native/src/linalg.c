@@ -5,15 +5,24 @@
 
 void fx_skew(const double *v, double *S)
 {
-    S[0] = 0.0;   S[1] = -v[2]; S[2] = v[1];
-    S[3] = v[2];  S[4] = 0.0;   S[5] = -v[0];
-    S[6] = -v[1]; S[7] = v[0];  S[8] = 0.0;
+    S[0] = 0.0;
+    S[1] = -v[2];
+    S[2] = v[1];
+    S[3] = v[2];
+    S[4] = 0.0;
+    S[5] = -v[0];
+    S[6] = -v[1];
+    S[7] = v[0];
+    S[8] = 0.0;
 }
 
 void fx_cross(const double *a, const double *b, double *out)
 {
-    double x = a[1] * b[2] - a[2] * b[1], y = a[2] * b[0] - a[0] * b[2], z = a[0] * b[1] - a[1] * b[0];
-    out[0] = x; out[1] = y; out[2] = z;
+    double x = a[1] * b[2] - a[2] * b[1], y = a[2] * b[0] - a[0] * b[2],
+           z = a[0] * b[1] - a[1] * b[0];
+    out[0] = x;
+    out[1] = y;
+    out[2] = z;
 }
 
 void fx_mat3_mul(const double *a, const double *b, double *out)
@@ -29,10 +38,18 @@ void fx_mat3_mul(const double *a, const double *b, double *out)
 void fx_expm_so3(const double *theta, double *R)
 {
     double t2 = theta[0] * theta[0] + theta[1] * theta[1] + theta[2] * theta[2], a, b, S[9], S2[9];
-    if (t2 < 1e-12) { a = 1.0 - t2 / 6.0; b = 0.5 - t2 / 24.0; }
-    else { double t = sqrt(t2); a = sin(t) / t; b = (1.0 - cos(t)) / t2; }
+    if (t2 < 1e-12) {
+        a = 1.0 - t2 / 6.0;
+        b = 0.5 - t2 / 24.0;
+    } else {
+        double t = sqrt(t2);
+        a = sin(t) / t;
+        b = (1.0 - cos(t)) / t2;
+    }
     fx_skew(theta, S);
     fx_mat3_mul(S, S, S2);
     for (int k = 0; k < 9; ++k) R[k] = a * S[k] + b * S2[k];
-    R[0] += 1.0; R[4] += 1.0; R[8] += 1.0;
+    R[0] += 1.0;
+    R[4] += 1.0;
+    R[8] += 1.0;
 }

@@ -40,17 +40,22 @@ void fx_retract(const fx_plant *p, const double *q, const double *dq, double *ou
 void fx_marker_position(const fx_plant *p, const double *q, int k, double *out)
 {
     const fx_marker *mk = &p->markers[k];
-    if (mk->body < 0) { memcpy(out, mk->point, 3 * sizeof(double)); return; }
+    if (mk->body < 0) {
+        memcpy(out, mk->point, 3 * sizeof(double));
+        return;
+    }
     const fx_body *body = &p->bodies[mk->body];
     const double *qb = body_q(p, q, mk->body), *A = qb + 3, *a = qb + 12;
     int m = body->n_modes;
     double u[3];
     for (int i = 0; i < 3; ++i) {
         u[i] = mk->point[i];
-        if (mk->on_node) for (int l = 0; l < m; ++l) u[i] += mk->phi[i * m + l] * a[l];
+        if (mk->on_node)
+            for (int l = 0; l < m; ++l) u[i] += mk->phi[i * m + l] * a[l];
     }
     for (int i = 0; i < 3; ++i)
-        out[i] = (body->grounded ? 0.0 : qb[i]) + A[i * 3] * u[0] + A[i * 3 + 1] * u[1] + A[i * 3 + 2] * u[2];
+        out[i] = (body->grounded ? 0.0 : qb[i]) + A[i * 3] * u[0] + A[i * 3 + 1] * u[1] +
+                 A[i * 3 + 2] * u[2];
 }
 
 /* MarkerKinematics.state: position, axes and their Jacobians for the body's velocities. */
@@ -59,7 +64,7 @@ void fx_evaluate_marker(fx_instance *in, const double *q, int k)
     const fx_plant *p = in->plant;
     const fx_marker *mk = &p->markers[k];
     fx_marker_state *s = &in->ms[k];
-    if (mk->body < 0) {           /* ground: constant */
+    if (mk->body < 0) { /* ground: constant */
         memcpy(s->p, mk->point, sizeof s->p);
         memcpy(s->C, mk->frame, sizeof s->C);
         return;
@@ -76,14 +81,20 @@ void fx_evaluate_marker(fx_instance *in, const double *q, int k)
     if (mk->on_node) {
         double rot[3] = {0, 0, 0}, S[9], SC[9];
         for (int i = 0; i < 3; ++i)
-            for (int l = 0; l < m; ++l) { u[i] += mk->phi[i * m + l] * a[l]; rot[i] += mk->psi[i * m + l] * a[l]; }
+            for (int l = 0; l < m; ++l) {
+                u[i] += mk->phi[i * m + l] * a[l];
+                rot[i] += mk->psi[i * m + l] * a[l];
+            }
         fx_skew(rot, S);
         fx_mat3_mul(S, mk->frame, SC);
         for (int e = 0; e < 9; ++e) Cb[e] += SC[e];
         for (int i = 0; i < 3; ++i)
             for (int l = 0; l < m; ++l) {
                 double jp = 0, jr = 0;
-                for (int j = 0; j < 3; ++j) { jp += A[i * 3 + j] * mk->phi[j * m + l]; jr += A[i * 3 + j] * mk->psi[j * m + l]; }
+                for (int j = 0; j < 3; ++j) {
+                    jp += A[i * 3 + j] * mk->phi[j * m + l];
+                    jr += A[i * 3 + j] * mk->psi[j * m + l];
+                }
                 s->Jp[i * nb + o + l] = jp;
                 s->Jr[i * nb + o + l] = jr;
             }
@@ -101,7 +112,10 @@ void fx_evaluate_marker(fx_instance *in, const double *q, int k)
         fx_mat3_mul(A, S, AS);
         for (int i = 0; i < 3; ++i) {
             s->Jp[i * nb + i] = 1.0;
-            for (int j = 0; j < 3; ++j) { s->Jp[i * nb + 3 + j] = -AS[i * 3 + j]; s->Jr[i * nb + 3 + j] = A[i * 3 + j]; }
+            for (int j = 0; j < 3; ++j) {
+                s->Jp[i * nb + 3 + j] = -AS[i * 3 + j];
+                s->Jr[i * nb + 3 + j] = A[i * 3 + j];
+            }
         }
         for (int c = 0; c < 3; ++c) {
             double col[3] = {Cb[c], Cb[3 + c], Cb[6 + c]};
@@ -112,7 +126,8 @@ void fx_evaluate_marker(fx_instance *in, const double *q, int k)
         }
     }
     for (int i = 0; i < 3; ++i)
-        s->p[i] = (body->grounded ? 0.0 : qb[i]) + A[i * 3] * u[0] + A[i * 3 + 1] * u[1] + A[i * 3 + 2] * u[2];
+        s->p[i] = (body->grounded ? 0.0 : qb[i]) + A[i * 3] * u[0] + A[i * 3 + 1] * u[1] +
+                  A[i * 3 + 2] * u[2];
     fx_mat3_mul(A, Cb, s->C);
 }
 
@@ -130,17 +145,27 @@ double fx_signal_value(const fx_plant *p, int k, double t, const double *inputs)
     const fx_signal *s = &p->signals[k];
     const double *d = s->data;
     switch (s->kind) {
-    case FX_CONSTANT: return d[0];
-    case FX_STEP: return t >= d[1] ? d[0] : 0.0;
-    case FX_SINE: return d[3] + d[0] * sin(d[1] * t + d[2]);
-    case FX_INPUT: return inputs[s->index];
-    case FX_TABLE: {              /* np.interp: held beyond the ends */
+    case FX_CONSTANT:
+        return d[0];
+    case FX_STEP:
+        return t >= d[1] ? d[0] : 0.0;
+    case FX_SINE:
+        return d[3] + d[0] * sin(d[1] * t + d[2]);
+    case FX_INPUT:
+        return inputs[s->index];
+    case FX_TABLE: { /* np.interp: held beyond the ends */
         const double *times = d, *values = d + s->count;
         int n = s->count;
         if (t <= times[0]) return values[0];
         if (t >= times[n - 1]) return values[n - 1];
         int lo = 0, hi = n - 1;
-        while (hi - lo > 1) { int mid = (lo + hi) / 2; if (times[mid] <= t) lo = mid; else hi = mid; }
+        while (hi - lo > 1) {
+            int mid = (lo + hi) / 2;
+            if (times[mid] <= t)
+                lo = mid;
+            else
+                hi = mid;
+        }
         double slope = (values[lo + 1] - values[lo]) / (times[lo + 1] - times[lo]);
         return slope * (t - times[lo]) + values[lo];
     }
@@ -153,10 +178,11 @@ double fx_signal_rate(const fx_plant *p, int k, double t)
     const fx_signal *s = &p->signals[k];
     const double *d = s->data;
     if (s->kind == FX_SINE) return d[0] * d[1] * cos(d[1] * t + d[2]);
-    if (s->kind == FX_TABLE) {     /* right-sided slope; 0 beyond the ends */
+    if (s->kind == FX_TABLE) { /* right-sided slope; 0 beyond the ends */
         const double *times = d, *values = d + s->count;
         int kk = -1;
-        for (int i = 0; i < s->count; ++i) if (times[i] <= t) kk = i;
+        for (int i = 0; i < s->count; ++i)
+            if (times[i] <= t) kk = i;
         if (kk < 0 || kk >= s->count - 1) return 0.0;
         return (values[kk + 1] - values[kk]) / (times[kk + 1] - times[kk]);
     }
@@ -178,16 +204,19 @@ static void body_blocks(const fx_body *B, const double *a, double *Mvw, double *
                         double *dJ)
 {
     int m = B->n_modes;
-    for (int e = 0; e < 9; ++e) { Mvw[e] = B->A0[e]; J[e] = B->J0[e]; }
+    for (int e = 0; e < 9; ++e) {
+        Mvw[e] = B->A0[e];
+        J[e] = B->J0[e];
+    }
     for (int e = 0; e < 3 * m; ++e) Mwa[e] = B->Sr[e];
-    memcpy(dJ, B->Bq, (size_t)9 * m * sizeof(double));      /* dJ = B + sum_k a_k C_k */
+    memcpy(dJ, B->Bq, (size_t)9 * m * sizeof(double)); /* dJ = B + sum_k a_k C_k */
     for (int k = 0; k < m; ++k) {
         const double *Ck = B->Cq + (size_t)k * m * 9, *Dk = B->Dq + (size_t)k * 3 * m;
         double ak = a[k];
         for (int e = 0; e < 9 * m; ++e) dJ[e] += ak * Ck[e];
         for (int e = 0; e < 3 * m; ++e) Mwa[e] += ak * Dk[e];
     }
-    for (int l = 0; l < m; ++l)                                /* J = J0 + sum_l a_l (B_l + C(a)_l / 2) */
+    for (int l = 0; l < m; ++l) /* J = J0 + sum_l a_l (B_l + C(a)_l / 2) */
         for (int e = 0; e < 9; ++e) {
             J[e] += a[l] * (0.5 * (B->Bq[l * 9 + e] + dJ[l * 9 + e]));
             Mvw[e] += a[l] * B->Aq[l * 9 + e];
@@ -211,9 +240,10 @@ static void body_terms(fx_instance *in, int b, const double *q, const double *w,
         if (p->gravity_on) {
             double gb[3];
             for (int i = 0; i < 3; ++i) gb[i] = A[i] * g[0] + A[3 + i] * g[1] + A[6 + i] * g[2];
-            for (int k = 0; k < m; ++k) f[o + k] += B->St[k] * gb[0] + B->St[m + k] * gb[1] + B->St[2 * m + k] * gb[2];
+            for (int k = 0; k < m; ++k)
+                f[o + k] += B->St[k] * gb[0] + B->St[m + k] * gb[1] + B->St[2 * m + k] * gb[2];
         }
-    } else if (B->at_centre) {     /* Euler's equations: h = [0, omega x J omega] */
+    } else if (B->at_centre) { /* Euler's equations: h = [0, omega x J omega] */
         for (int i = 0; i < 3; ++i) {
             MM(i, i) = B->mass;
             for (int j = 0; j < 3; ++j) MM(3 + i, 3 + j) = B->J0[i * 3 + j];
@@ -221,14 +251,16 @@ static void body_terms(fx_instance *in, int b, const double *q, const double *w,
         if (!w) return;
         const double *om = wb + 3;
         double Jom[3], h[3];
-        for (int i = 0; i < 3; ++i) Jom[i] = B->J0[i * 3] * om[0] + B->J0[i * 3 + 1] * om[1] + B->J0[i * 3 + 2] * om[2];
+        for (int i = 0; i < 3; ++i)
+            Jom[i] = B->J0[i * 3] * om[0] + B->J0[i * 3 + 1] * om[1] + B->J0[i * 3 + 2] * om[2];
         fx_cross(om, Jom, h);
         for (int i = 0; i < 3; ++i) f[o + 3 + i] -= h[i];
-        if (p->gravity_on) for (int i = 0; i < 3; ++i) f[o + i] += B->mass * g[i];
+        if (p->gravity_on)
+            for (int i = 0; i < 3; ++i) f[o + i] += B->mass * g[i];
         return;
     } else {
         double Mvw[9], J[9], AM[9];
-        double *Mwa = in->vtmp, *dJ = in->vtmp2;     /* (3, m) and (m, 9) */
+        double *Mwa = in->vtmp, *dJ = in->vtmp2; /* (3, m) and (m, 9) */
         body_blocks(B, a, Mvw, J, Mwa, dJ);
         fx_mat3_mul(A, Mvw, AM);
         for (int i = 0; i < 3; ++i) {
@@ -238,7 +270,8 @@ static void body_terms(fx_instance *in, int b, const double *q, const double *w,
                 MM(3 + i, 3 + j) = J[i * 3 + j];
             }
             for (int l = 0; l < m; ++l) {
-                double ast = A[i * 3] * B->St[l] + A[i * 3 + 1] * B->St[m + l] + A[i * 3 + 2] * B->St[2 * m + l];
+                double ast = A[i * 3] * B->St[l] + A[i * 3 + 1] * B->St[m + l] +
+                             A[i * 3 + 2] * B->St[2 * m + l];
                 MM(i, 6 + l) = MM(6 + l, i) = ast;
                 MM(3 + i, 6 + l) = MM(6 + l, 3 + i) = Mwa[i * m + l];
             }
@@ -247,23 +280,32 @@ static void body_terms(fx_instance *in, int b, const double *q, const double *w,
         if (!w) return;
         const double *rd = wb, *om = wb + 3, *ad = wb + 6;
         double vb[3], Mvw_dot[9] = {0}, J_dot[9] = {0}, p_v_rot[3], p_w[3], t1[3], t2[3], t3[3];
-        double *Mwa_dot = in->vtmp2 + 9 * m;            /* (3, m) */
+        double *Mwa_dot = in->vtmp2 + 9 * m; /* (3, m) */
         for (int i = 0; i < 3; ++i) vb[i] = A[i] * rd[0] + A[3 + i] * rd[1] + A[6 + i] * rd[2];
         for (int e = 0; e < 3 * m; ++e) Mwa_dot[e] = 0.0;
         for (int k = 0; k < m; ++k) {
-            for (int e = 0; e < 9; ++e) { Mvw_dot[e] += ad[k] * B->Aq[k * 9 + e]; J_dot[e] += ad[k] * dJ[k * 9 + e]; }
+            for (int e = 0; e < 9; ++e) {
+                Mvw_dot[e] += ad[k] * B->Aq[k * 9 + e];
+                J_dot[e] += ad[k] * dJ[k * 9 + e];
+            }
             for (int e = 0; e < 3 * m; ++e) Mwa_dot[e] += ad[k] * B->Dq[k * 3 * m + e];
         }
         for (int i = 0; i < 3; ++i) {
             p_v_rot[i] = Mvw[i * 3] * om[0] + Mvw[i * 3 + 1] * om[1] + Mvw[i * 3 + 2] * om[2];
-            p_w[i] = Mvw[i] * vb[0] + Mvw[3 + i] * vb[1] + Mvw[6 + i] * vb[2]
-                   + J[i * 3] * om[0] + J[i * 3 + 1] * om[1] + J[i * 3 + 2] * om[2];
-            for (int l = 0; l < m; ++l) { p_v_rot[i] += B->St[i * m + l] * ad[l]; p_w[i] += Mwa[i * m + l] * ad[l]; }
+            p_w[i] = Mvw[i] * vb[0] + Mvw[3 + i] * vb[1] + Mvw[6 + i] * vb[2] + J[i * 3] * om[0] +
+                     J[i * 3 + 1] * om[1] + J[i * 3 + 2] * om[2];
+            for (int l = 0; l < m; ++l) {
+                p_v_rot[i] += B->St[i * m + l] * ad[l];
+                p_w[i] += Mwa[i * m + l] * ad[l];
+            }
         }
         /* h[:3] = A (Mvw_dot om + om x p_v_rot) */
         fx_cross(om, p_v_rot, t1);
-        for (int i = 0; i < 3; ++i) t1[i] += Mvw_dot[i * 3] * om[0] + Mvw_dot[i * 3 + 1] * om[1] + Mvw_dot[i * 3 + 2] * om[2];
-        for (int i = 0; i < 3; ++i) f[o + i] -= A[i * 3] * t1[0] + A[i * 3 + 1] * t1[1] + A[i * 3 + 2] * t1[2];
+        for (int i = 0; i < 3; ++i)
+            t1[i] +=
+                Mvw_dot[i * 3] * om[0] + Mvw_dot[i * 3 + 1] * om[1] + Mvw_dot[i * 3 + 2] * om[2];
+        for (int i = 0; i < 3; ++i)
+            f[o + i] -= A[i * 3] * t1[0] + A[i * 3 + 1] * t1[1] + A[i * 3 + 2] * t1[2];
         /* h[3:6] = -Mvw^T (om x vb) + Mvw_dot^T vb + J_dot om + Mwa_dot ad + om x p_w + vb x p_v_rot */
         double omvb[3];
         fx_cross(om, vb, omvb);
@@ -272,7 +314,8 @@ static void body_terms(fx_instance *in, int b, const double *q, const double *w,
         for (int i = 0; i < 3; ++i) {
             double h = t2[i] + t3[i];
             for (int j = 0; j < 3; ++j)
-                h += -Mvw[j * 3 + i] * omvb[j] + Mvw_dot[j * 3 + i] * vb[j] + J_dot[i * 3 + j] * om[j];
+                h += -Mvw[j * 3 + i] * omvb[j] + Mvw_dot[j * 3 + i] * vb[j] +
+                     J_dot[i * 3 + j] * om[j];
             for (int l = 0; l < m; ++l) h += Mwa_dot[i * m + l] * ad[l];
             f[o + 3 + i] -= h;
         }
@@ -282,12 +325,13 @@ static void body_terms(fx_instance *in, int b, const double *q, const double *w,
             for (int i = 0; i < 3; ++i) {
                 h += -B->St[i * m + k] * omvb[i] + Mwa_dot[i * m + k] * om[i];
                 for (int j = 0; j < 3; ++j)
-                    dT += B->Aq[k * 9 + i * 3 + j] * vb[i] * om[j] + dJ[k * 9 + i * 3 + j] * 0.5 * om[i] * om[j];
+                    dT += B->Aq[k * 9 + i * 3 + j] * vb[i] * om[j] +
+                          dJ[k * 9 + i * 3 + j] * 0.5 * om[i] * om[j];
                 for (int l = 0; l < m; ++l) dT += B->Dq[k * 3 * m + i * m + l] * om[i] * ad[l];
             }
             f[o + 6 + k] -= h - dT;
         }
-        if (p->gravity_on) {       /* V = -g . (m r + A S(a)), S(a) = S0 + St a */
+        if (p->gravity_on) { /* V = -g . (m r + A S(a)), S(a) = S0 + St a */
             double gb[3], S[3], c[3];
             for (int i = 0; i < 3; ++i) {
                 gb[i] = A[i] * g[0] + A[3 + i] * g[1] + A[6 + i] * g[2];
@@ -297,7 +341,8 @@ static void body_terms(fx_instance *in, int b, const double *q, const double *w,
             }
             fx_cross(S, gb, c);
             for (int i = 0; i < 3; ++i) f[o + 3 + i] += c[i];
-            for (int k = 0; k < m; ++k) f[o + 6 + k] += B->St[k] * gb[0] + B->St[m + k] * gb[1] + B->St[2 * m + k] * gb[2];
+            for (int k = 0; k < m; ++k)
+                f[o + 6 + k] += B->St[k] * gb[0] + B->St[m + k] * gb[1] + B->St[2 * m + k] * gb[2];
         }
     }
 #undef MM
@@ -339,16 +384,23 @@ void fx_load_forces(fx_instance *in, const double *w, double t, const double *in
             double tau[3] = {s * si->C[2], s * si->C[5], s * si->C[8]};
             add_generalized(in, l->marker_j, sj->Jr, tau, 1.0, f);
             add_generalized(in, l->marker_i, si->Jr, tau, -1.0, f);
-        } else {                   /* SpringDamper.force */
+        } else { /* SpringDamper.force */
             fx_marker_state *sj = &in->ms[l->marker_j];
             double d[3], e[3], L = 0, rate = 0;
-            for (int i = 0; i < 3; ++i) { d[i] = sj->p[i] - si->p[i]; L += d[i] * d[i]; }
+            for (int i = 0; i < 3; ++i) {
+                d[i] = sj->p[i] - si->p[i];
+                L += d[i] * d[i];
+            }
             L = sqrt(L);
             for (int i = 0; i < 3; ++i) e[i] = L > 0 ? d[i] / L : 0.0;
             int bi = p->markers[l->marker_i].body, bj = p->markers[l->marker_j].body;
             for (int i = 0; i < 3; ++i) {
-                if (bj >= 0) for (int c = 0; c < sj->nb; ++c) rate += e[i] * sj->Jp[i * sj->nb + c] * w[p->bodies[bj].offset + c];
-                if (bi >= 0) for (int c = 0; c < si->nb; ++c) rate -= e[i] * si->Jp[i * si->nb + c] * w[p->bodies[bi].offset + c];
+                if (bj >= 0)
+                    for (int c = 0; c < sj->nb; ++c)
+                        rate += e[i] * sj->Jp[i * sj->nb + c] * w[p->bodies[bj].offset + c];
+                if (bi >= 0)
+                    for (int c = 0; c < si->nb; ++c)
+                        rate -= e[i] * si->Jp[i * si->nb + c] * w[p->bodies[bi].offset + c];
             }
             double size = l->data[0] * (L - l->data[2]) + l->data[1] * rate, F[3];
             for (int i = 0; i < 3; ++i) F[i] = size * e[i];
@@ -380,8 +432,10 @@ static void put_row(fx_instance *in, int row, double value, const fx_joint *j, c
     in->phi_all[row] = value;
     double *Jrow = in->J_all + (size_t)row * n;
     int bi = p->markers[j->marker_i].body, bj = p->markers[j->marker_j].body;
-    if (bi >= 0) for (int c = 0; c < p->bodies[bi].n_dof; ++c) Jrow[p->bodies[bi].offset + c] += Ji[c];
-    if (bj >= 0) for (int c = 0; c < p->bodies[bj].n_dof; ++c) Jrow[p->bodies[bj].offset + c] += Jj[c];
+    if (bi >= 0)
+        for (int c = 0; c < p->bodies[bi].n_dof; ++c) Jrow[p->bodies[bi].offset + c] += Ji[c];
+    if (bj >= 0)
+        for (int c = 0; c < p->bodies[bj].n_dof; ++c) Jrow[p->bodies[bj].offset + c] += Jj[c];
 }
 
 /* u . (3, nb) matrix (a row vector of nb) */
@@ -392,7 +446,9 @@ static void vec_mat(const double *u, const double *Mx, int nb, double *out)
 
 static void column(const double *C, int a, double *out)
 {
-    out[0] = C[a]; out[1] = C[3 + a]; out[2] = C[6 + a];
+    out[0] = C[a];
+    out[1] = C[3 + a];
+    out[2] = C[6 + a];
 }
 
 /* System.constraints: Phi (n_rows) and Phi_q (n_rows, n) of all joints into the instance's
@@ -407,13 +463,13 @@ void fx_constraints(fx_instance *in, double t, const double *inputs, double *phi
         const fx_joint *j = &p->joints[k];
         const fx_marker_state *si = &in->ms[j->marker_i], *sj = &in->ms[j->marker_j];
         int ni = si->nb, nj = sj->nb, row = j->first_row;
-        if (j->kind != FX_PRISMATIC) {               /* coincident points: p_i - p_j */
+        if (j->kind != FX_PRISMATIC) { /* coincident points: p_i - p_j */
             for (int i = 0; i < 3; ++i) {
                 for (int c = 0; c < ni; ++c) Ji[c] = si->Jp[i * ni + c];
                 for (int c = 0; c < nj; ++c) Jj[c] = -sj->Jp[i * nj + c];
                 put_row(in, row++, si->p[i] - sj->p[i], j, Ji, Jj);
             }
-        } else {                                     /* u_i[a] . (p_j - p_i) = 0, a = x, y */
+        } else { /* u_i[a] . (p_j - p_i) = 0, a = x, y */
             double d[3];
             for (int i = 0; i < 3; ++i) d[i] = sj->p[i] - si->p[i];
             for (int a = 0; a < 2; ++a) {
@@ -438,11 +494,13 @@ void fx_constraints(fx_instance *in, double t, const double *inputs, double *phi
             vec_mat(ua, sj->Ju + pairs[e][1] * 3 * nj, nj, Jj);
             put_row(in, row++, ua[0] * ub[0] + ua[1] * ub[1] + ua[2] * ub[2], j, Ji, Jj);
         }
-        if (j->motion >= 0) {                        /* joints.coordinate - motion(t) */
+        if (j->motion >= 0) { /* joints.coordinate - motion(t) */
             double value;
             if (j->kind == FX_REVOLUTE) {
                 double xi[3], yi[3], xj[3], *tmp = in->Jtmp + 2 * n;
-                column(si->C, 0, xi); column(si->C, 1, yi); column(sj->C, 0, xj);
+                column(si->C, 0, xi);
+                column(si->C, 1, yi);
+                column(sj->C, 0, xj);
                 double c = xi[0] * xj[0] + xi[1] * xj[1] + xi[2] * xj[2];
                 double s = yi[0] * xj[0] + yi[1] * xj[1] + yi[2] * xj[2], r2 = c * c + s * s;
                 vec_mat(xj, si->Ju + 1 * 3 * ni, ni, Ji);

@@ -80,7 +80,12 @@ fx_status fx_saddle_init(fx_saddle *s, const fx_plant *p)
 
 void fx_saddle_free(fx_saddle *s)
 {
-    free(s->L); free(s->W); free(s->S); free(s->rows); free(s->n_rows); free(s->u);
+    free(s->L);
+    free(s->W);
+    free(s->S);
+    free(s->rows);
+    free(s->n_rows);
+    free(s->u);
 }
 
 /* Factor with A (n, n), of which the upper triangles of the bodies' diagonal blocks are
@@ -95,22 +100,24 @@ int fx_saddle_factor(fx_saddle *s, const double *A, const double *J)
     for (int b = 0; b < p->n_bodies; ++b) {
         int o = p->bodies[b].offset, nb = p->bodies[b].n_dof, t = 0;
         int *rows = s->rows + (size_t)b * nc;
-        for (int i = 0; i < nb; ++i) memcpy(L + (size_t)i * nb, A + (size_t)(o + i) * n + o, (size_t)nb * sizeof(double));
+        for (int i = 0; i < nb; ++i)
+            memcpy(L + (size_t)i * nb, A + (size_t)(o + i) * n + o, (size_t)nb * sizeof(double));
         if (cholesky(L, nb)) return 1;
-        for (int r = 0; r < nc; ++r) {              /* the rows of J that touch body b */
+        for (int r = 0; r < nc; ++r) { /* the rows of J that touch body b */
             const double *Jr = J + (size_t)r * n + o;
             int touches = 0;
             for (int i = 0; i < nb && !touches; ++i) touches = Jr[i] != 0.0;
             if (touches) rows[t++] = r;
         }
         s->n_rows[b] = t;
-        for (int j = 0; j < t; ++j) {               /* W_b^T (t, nb): rows L_b^-1 J_r^T */
+        for (int j = 0; j < t; ++j) { /* W_b^T (t, nb): rows L_b^-1 J_r^T */
             memcpy(W + (size_t)j * nb, J + (size_t)rows[j] * n + o, (size_t)nb * sizeof(double));
             forward(L, nb, W + (size_t)j * nb);
         }
-        for (int a = 0; a < t; ++a)                 /* S += W_b^T W_b (upper triangle) */
+        for (int a = 0; a < t; ++a) /* S += W_b^T W_b (upper triangle) */
             for (int c = a; c < t; ++c)
-                s->S[(size_t)rows[a] * nc + rows[c]] += dot(W + (size_t)a * nb, W + (size_t)c * nb, nb);
+                s->S[(size_t)rows[a] * nc + rows[c]] +=
+                    dot(W + (size_t)a * nb, W + (size_t)c * nb, nb);
         L += (size_t)nb * nb;
         W += (size_t)nb * t;
     }
@@ -125,7 +132,7 @@ void fx_saddle_solve(const fx_saddle *s, double *rhs)
     double *y = s->u, *g = rhs + n;
     const double *L = s->L, *W = s->W;
     for (int r = 0; r < nc; ++r) y[r] = -g[r];
-    for (int b = 0; b < p->n_bodies; ++b) {         /* u = L^-1 f; y = W^T u - g */
+    for (int b = 0; b < p->n_bodies; ++b) { /* u = L^-1 f; y = W^T u - g */
         int o = p->bodies[b].offset, nb = p->bodies[b].n_dof, t = s->n_rows[b];
         const int *rows = s->rows + (size_t)b * nc;
         forward(L, nb, rhs + o);
@@ -133,9 +140,13 @@ void fx_saddle_solve(const fx_saddle *s, double *rhs)
         L += (size_t)nb * nb;
         W += (size_t)nb * t;
     }
-    if (nc) { forward(s->S, nc, y); backward(s->S, nc, y); }
-    L = s->L; W = s->W;
-    for (int b = 0; b < p->n_bodies; ++b) {         /* x = L^-T (u - W y) */
+    if (nc) {
+        forward(s->S, nc, y);
+        backward(s->S, nc, y);
+    }
+    L = s->L;
+    W = s->W;
+    for (int b = 0; b < p->n_bodies; ++b) { /* x = L^-T (u - W y) */
         int o = p->bodies[b].offset, nb = p->bodies[b].n_dof, t = s->n_rows[b];
         const int *rows = s->rows + (size_t)b * nc;
         for (int j = 0; j < t; ++j) {
