@@ -83,3 +83,18 @@ def test_interface_node_that_does_not_exist(steel):
         beam.node_index(99)
     with pytest.raises(InputError, match="unknown node set"):
         beam.node_set("tip")
+
+
+@pytest.mark.parametrize("table, old, new, key", [
+    ("solver", "rho_inf = 0.8", "rho_inf = 0.8\nstepp = 1e-3", "solver.stepp"),
+    ("bodies", 'count = 4                         # fixed-interface normal modes',
+     "count = 4\ncuont = 8", "cuont"),
+    ("scene", 'name = "pendulum_free"', 'name = "pendulum_free"\ngravty = [0.0, 0.0, 0.0]', "gravty")])
+def test_unknown_keys_in_a_scenario_are_refused_with_the_known_ones(tmp_path, table, old, new, key):
+    """A misspelt option must not pass silently: it is named, with the keys known there."""
+    from conftest import scenario_variant
+    from flexfmu.scene import load_scene
+    path = scenario_variant(tmp_path, "pendulum_free.toml", (old, new))
+    with pytest.raises(InputError, match=rf"{key.split('.')[-1]}.*unknown key \(known here: \[") as info:
+        load_scene(path)
+    assert str(path) in str(info.value)

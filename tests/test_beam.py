@@ -36,12 +36,24 @@ def cantilever_beta_l(count):
                      for n in range(1, count + 1)])
 
 
+# Per-mode bounds on the relative frequency error of 20 cubic Hermite elements with
+# consistent mass: about twice the errors seen (which grow as (n h)^4 with the mode number
+# n). The consistent mass makes them Rayleigh-Ritz upper bounds, so each error is also > 0:
+# a 0.2 % error in the density (0.1 % in every frequency) fails both.
+SIMPLY_SUPPORTED_BOUNDS = np.array([1e-6, 1.5e-5, 7e-5, 2.2e-4, 5.5e-4])   # seen 4.2e-7 .. 2.6e-4
+CANTILEVER_BOUNDS = np.array([2e-7, 5e-6, 3.5e-5, 1.3e-4, 3.5e-4])       # seen 5.4e-8 .. 1.7e-4
+
+
+def assert_converged_from_above(f, exact, bounds):
+    error = f / exact - 1
+    assert np.all(error > 0) and np.all(error < bounds), error
+
+
 def test_simply_supported_frequencies_euler_bernoulli(steel, thin_section):
     beam = straight_beam([0, 0, 0], [L, 0, 0], 20, thin_section, steel, rotary_inertia=False)
     f = normal_modes(simply_supported(planar(beam)), 5).omega2 ** 0.5
     EI, rhoA = steel.youngs_modulus * thin_section.iz, steel.density * thin_section.area
-    exact = ss_omega(np.arange(1, 6), EI, rhoA)
-    assert np.max(np.abs(f / exact - 1)) < 1e-3
+    assert_converged_from_above(f, ss_omega(np.arange(1, 6), EI, rhoA), SIMPLY_SUPPORTED_BOUNDS)
     assert EI == pytest.approx(1725.0) and rhoA == pytest.approx(7.7)
 
 
@@ -51,7 +63,7 @@ def test_simply_supported_frequencies_with_rotary_inertia(steel, thin_section):
     s = thin_section
     exact = ss_omega(np.arange(1, 6), steel.youngs_modulus * s.iz, steel.density * s.area,
                      r2=s.iz / s.area)
-    assert np.max(np.abs(f / exact - 1)) < 1e-3
+    assert_converged_from_above(f, exact, SIMPLY_SUPPORTED_BOUNDS)
 
 
 def test_cantilever_frequencies(steel, thin_section):
@@ -62,7 +74,7 @@ def test_cantilever_frequencies(steel, thin_section):
     exact = bl**2 / L**2 * np.sqrt(steel.youngs_modulus * thin_section.iz
                                    / (steel.density * thin_section.area))
     assert bl[0] == pytest.approx(1.8751040687, rel=1e-9)
-    assert np.max(np.abs(f / exact - 1)) < 1e-3
+    assert_converged_from_above(f, exact, CANTILEVER_BOUNDS)
 
 
 def test_frequency_convergence_is_fourth_order(steel, thin_section):
@@ -148,5 +160,10 @@ def test_torsion_and_section_constants():
     s = BeamSection.rectangle(height_y=0.1, width_z=0.01)
     assert s.area == pytest.approx(1e-3)
     assert s.iz == pytest.approx(8.3333e-7, rel=1e-4) and s.iy == pytest.approx(8.3333e-9, rel=1e-4)
-    # thin rectangle: J -> a b^3 / 3 (1 - 0.63 b / a) for b << a
-    assert s.torsion_constant == pytest.approx(0.1 * 0.01**3 / 3 * (1 - 0.63 * 0.1), rel=1e-3)
+    # against the exact series of Saint-Venant torsion of a rectangle a x b (Timoshenko &
+    # Goodier, Theory of Elasticity, sec. 109): J = a b^3 / 3 (1 - 192 b / (pi^5 a)
+    # sum_n odd tanh(n pi a / 2b) / n^5); the code's closed form is 2.7e-5 from it here
+    a, b = 0.1, 0.01
+    n = np.arange(1, 200, 2)
+    series = a * b**3 / 3 * (1 - 192 / np.pi**5 * b / a * np.sum(np.tanh(n * np.pi * a / (2 * b)) / n**5))
+    assert s.torsion_constant == pytest.approx(series, rel=1e-4)

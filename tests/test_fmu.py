@@ -5,6 +5,7 @@ import shutil
 import subprocess
 import sys
 import zipfile
+from dataclasses import replace
 from pathlib import Path
 from xml.etree import ElementTree
 
@@ -99,7 +100,7 @@ def test_model_description(fmu):
         page = z.read("documentation/index.html").decode()
         names = z.namelist()
         xml = ElementTree.fromstring(z.read("modelDescription.xml"))
-    assert "9.25, 28.61" in page and "lumped into" in page and "native kernel" in page
+    assert "lumped into" in page and "native kernel" in page
     assert "motor_torque" in page and "fmi2Discard" in page and "sources/" in page
     assert "resources/plant.img" in names
     assert [n for n in names if n.startswith("binaries/")] == ["binaries/linux64/pendulum_free.so"]
@@ -107,6 +108,29 @@ def test_model_description(fmu):
     assert set(listed) == {n[len("sources/"):] for n in names
                            if n.startswith("sources/") and n.endswith(".c")}
     assert "fmi2_kernel.c" in listed and "integrator.c" in listed
+
+
+def test_documented_frequencies_against_the_fe_model(fmu):
+    """The page's natural frequencies of the free-floating pendulum against an independent
+    eigen-solve: the full FE beam (120 DOFs) with the 50 kg, 0.05 kg m^2 tip on its end
+    node, free-free (9.2461 and 28.586 Hz). Craig-Bampton's 10 modes bound them from above
+    (seen +0.007 % and +0.07 %); 0.2 % would catch a wrong tip mass or a lost mode."""
+    import re
+    import scipy.linalg as sla
+    from flexfmu.fe import node_at
+    model = load_scene(SCENARIOS / "pendulum_free.toml").bodies["pendulum"].model
+    K, M = model.stiffness.toarray(), model.mass.toarray()
+    tip = model.dof_table[node_at(model, [2.0, 0.0, 0.0])]
+    M[tip[:3], tip[:3]] += 50.0
+    M[tip[3:], tip[3:]] += 0.05
+    omega2 = sla.eigh(K, M, eigvals_only=True)
+    exact = np.sqrt(omega2[6:8]) / (2 * np.pi)            # past the six rigid-body zeros
+    with zipfile.ZipFile(fmu) as z:
+        page = z.read("documentation/index.html").decode()
+    listed = re.search(r"<td>(\d+\.\d+(?:, \d+\.\d+)+)</td>", page).group(1)
+    documented = np.array([float(x) for x in listed.split(", ")[:2]])
+    assert np.all(documented >= np.round(exact, 2) - 0.005)
+    assert np.all(np.abs(documented / exact - 1) < 2e-3)
 
 
 def test_the_binary_needs_only_the_c_runtime(unzipped):
@@ -178,39 +202,109 @@ def test_two_instances_are_independent(unzipped):
     close(c)
 
 
-def test_bad_inputs_are_discarded_with_a_reason(unzipped):
+def fresh_run(unzipped, torques, h=1e-3):
+    """The tip after each step of a fresh instance fed ``torques``."""
+    s, vr = instance(unzipped, "fresh")
+    out = [steps(s, vr, torque, 1, h=h, t0=k * h)[0] for k, torque in enumerate(torques)]
+    close(s)
+    return out
+
+
+def test_bad_inputs_are_discarded_with_a_reason(unzipped, capsys):
+    """A NaN input, a zero or negative step and a step that does not start where the FMU
+    is answer fmi2Discard with the reason logged, and leave the FMU where it was: the next
+    step gives what a fresh instance gives, bit for bit."""
     s, vr = instance(unzipped)
     good = steps(s, vr, 0.0, 5)[-1]
-    for torque, h in ((float("nan"), 1e-3), (0.0, 0.0), (0.0, -1e-3)):
-        s.setReal([vr["motor_torque"]], [torque])
+    capsys.readouterr()
+    for torque, t0, h, reason in ((float("nan"), 0.005, 1e-3, "input motor_torque is not finite"),
+                                  (0.0, 0.005, 0.0, "must be finite and > 0"),
+                                  (0.0, 0.005, -1e-3, "must be finite and > 0"),
+                                  (0.0, 0.5, 1e-3, "but the FMU is at t = 0.005")):
+        try:
+            s.setReal([vr["motor_torque"]], [torque])
+        except FMICallException:
+            pass                                         # the NaN is refused with a warning
         with pytest.raises(FMICallException) as info:
-            s.doStep(0.005, h)
+            s.doStep(t0, h)
         assert info.value.status == 2                    # fmi2Discard
-    assert s.getReal([vr["tip_x"], vr["tip_y"]]) == good  # outputs kept ...
-    assert steps(s, vr, 0.0, 1, t0=0.005)[-1] != good     # ... and it goes on
+        assert reason in capsys.readouterr().out
+    assert s.getReal([vr["tip_x"], vr["tip_y"]]) == good  # outputs kept
+    assert steps(s, vr, 0.0, 1, t0=0.005) == fresh_run(unzipped, [0.0] * 6)[-1:]
+    close(s)
+
+
+def test_a_step_the_solver_cannot_take_rolls_back(unzipped, capsys):
+    """A torque beyond what the solver can follow: fmi2Discard with the reason, finite
+    outputs, and a host that restores a saved state and goes on with another input gets
+    what a fresh instance fed those inputs gets, bit for bit."""
+    s, vr = instance(unzipped)
+    steps(s, vr, 0.0, 6)
     state = s.getFMUstate()
     with pytest.raises(FMICallException) as info:
-        steps(s, vr, 1e6, 50, t0=0.006)                  # beyond what the solver can follow
-    assert info.value.status == 2
+        steps(s, vr, 1e6, 50, t0=0.006)
+    assert info.value.status == 2 and "failed" in capsys.readouterr().out
     assert np.all(np.isfinite(s.getReal([vr["tip_x"], vr["tip_y"], vr["tip_z"]])))
-    with pytest.raises(FMICallException):                # not where the FMU is
-        s.setReal([vr["motor_torque"]], [0.0])
-        s.doStep(0.5, 1e-3)
-    s.setFMUstate(state)                                 # a host retries from a saved state
-    assert np.all(np.isfinite(steps(s, vr, 0.0, 3, t0=0.006)))
+    s.setFMUstate(state)
+    after = steps(s, vr, 300.0, 3, t0=0.006)
+    assert after == fresh_run(unzipped, [0.0] * 6 + [300.0] * 3)[-3:]
     s.freeFMUstate(state)
     close(s)
 
 
-def test_communication_step_sizes_converge(unzipped):
+def test_rollback_with_another_input_equals_a_fresh_instance(unzipped):
+    """get state, step, set state, step with another input: bit for bit what a fresh
+    instance fed the second inputs gives (a state field left out of the state, such as the
+    held inputs the accelerations belong to, would show here)."""
+    s, vr = instance(unzipped)
+    steps(s, vr, 800.0, 20)
+    state = s.getFMUstate()
+    steps(s, vr, 800.0, 10, t0=0.02)
+    s.setFMUstate(state)
+    again = steps(s, vr, 1200.0, 10, t0=0.02)
+    assert again == fresh_run(unzipped, [800.0] * 20 + [1200.0] * 10)[-10:]
+    s.freeFMUstate(state)
+    close(s)
+
+
+def test_communication_step_sizes(unzipped):
+    """With the solver step at 1 ms, communication steps of 1 ms and 10 ms take the same
+    solver steps (a held input of 0): the same tip to round-off. Steps of 0.5 ms make the
+    solver step 0.5 ms too: a second-order change of the swing (seen 3.7e-7 m)."""
     tips = []
     for h in (5e-4, 1e-3, 1e-2):
         s, vr = instance(unzipped, f"h{h}")
         tips.append(steps(s, vr, 0.0, int(round(0.5 / h)), h=h)[-1])
         close(s)
     tips = np.array(tips)
-    assert np.abs(tips - tips[1]).max() < 1e-5
+    assert np.abs(tips[2] - tips[1]).max() < 1e-12
+    assert 1e-8 < np.abs(tips[0] - tips[1]).max() < 1e-5
     assert abs(tips[1][1]) > 0.1                          # it has swung
+
+
+def test_solver_parameters_set_through_fmi(unzipped):
+    """solver_step, solver_rho_inf and solver_newton_tol set before initialization ends
+    are the ones the plant steps with: as in-process with the same settings."""
+    md = read_model_description(unzipped)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    s = FMU2Slave(guid=md.guid, unzipDirectory=unzipped,
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName="set")
+    s.instantiate()
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.setReal([vr["solver_step"], vr["solver_rho_inf"], vr["solver_newton_tol"]],
+              [2.5e-4, 0.5, 1e-12])
+    s.exitInitializationMode()
+    assert s.getReal([vr["solver_step"], vr["solver_rho_inf"]]) == [2.5e-4, 0.5]
+    tips = steps(s, vr, 0.0, 100)
+    close(s)
+    scene = load_scene(SCENARIOS / "pendulum_free.toml")
+    scene = replace(scene, output=replace(scene.output, end_time=0.1),
+                    solver=replace(scene.solver, step=2.5e-4, rho_inf=0.5, newton_tol=1e-12))
+    reference = simulate(scene)
+    assert np.abs(np.array(tips)[:, 1] - reference.values["tip_y"][1:]).max() < 1e-12
+    default = simulate(replace(scene, solver=replace(scene.solver, step=1e-3, rho_inf=0.8)))
+    assert np.abs(default.values["tip_y"] - reference.values["tip_y"]).max() > 1e-9
 
 
 def test_reset_starts_over(unzipped):

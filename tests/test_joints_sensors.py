@@ -65,13 +65,17 @@ def test_prescribed_rotation_reaction_and_acceleration(tmp_path):
     r = simulate(scene(tmp_path, text))
     theta = omega * r.t
     assert np.allclose(np.unwrap(r.values["angle"]), theta, atol=1e-9)
-    late = r.t > 0.05
+    # the exact motion from the start: p = (cos, sin)(omega t), a = -omega^2 p, and the
+    # joint's force on the bob m (a - g); seen 2.3e-13 m, 2e-8 m/s^2 (the acceleration
+    # sensor's J_dot w is a central difference with step 1e-7) and 4e-8 N
+    exact_p = np.stack([np.cos(theta), np.sin(theta)])
+    exact_a = -omega**2 * exact_p
     p = np.stack([r.values["px"], r.values["py"]])
     a = np.stack([r.values["ax"], r.values["ay"]])
-    assert np.allclose(a[:, late], -omega**2 * p[:, late], atol=1e-5)
     f = np.stack([r.values["fx"], r.values["fy"]])
-    expected = 2.0 * (a - np.array([[0.0], [-9.81]]))
-    assert np.allclose(f[:, late], expected[:, late], atol=1e-4)
+    assert np.abs(p - exact_p).max() < 1e-11
+    assert np.abs(a - exact_a).max() < 1e-7
+    assert np.abs(f - 2.0 * (exact_a - np.array([[0.0], [-9.81]]))).max() < 2e-7
 
 
 def test_prismatic_slide_on_an_incline(tmp_path):

@@ -61,18 +61,57 @@ def run(system, q0, h, t_end, rho_inf=1.0, times=None):
 
 
 def test_energy_is_conserved_and_its_error_converges():
+    """Undamped, unforced P with rho_inf = 1: the total energy is a constant of the motion.
+    Its largest drift over 0.5 s (sampled every 10 ms) relative to the gravity scale falls
+    at the method's order 2 (seen 2.1e-6, 5.2e-7, 1.3e-7: observed orders 2.00, 2.00); a
+    missing velocity-product (Coriolis) term would leave an O(1) drift that no step
+    removes."""
     system, q0 = flexible_pendulum()
+    times = np.arange(1, 51) * 0.01
+    e0 = system.energy(q0, np.zeros(system.n))["total"]
     drifts = []
-    for h in (1e-3, 5e-4):
-        integ, (end,) = run(system, q0, h, 0.5)
-        e0 = system.energy(q0, np.zeros(system.n))
-        e1 = system.energy(end.q, end.w)
-        scale = abs(e1["gravity"])
-        drifts.append(abs(e1["total"] - e0["total"]) / scale)
-        assert e1["elastic"] > 0 and e1["kinetic"] > 0.1 * scale     # the beam does swing and bend
-        assert np.abs(system.constraints(end.q)[0]).max() < 1e-9
-    assert drifts[0] < 1e-5
-    assert drifts[1] < drifts[0] / 3.0                                  # O(h^2) -> 0
+    for h in (1e-3, 5e-4, 2.5e-4):
+        _, states = run(system, q0, h, 0.5, times=times)
+        energies = [system.energy(s.q, s.w) for s in states]
+        scale = max(abs(e["gravity"]) for e in energies)
+        drifts.append(max(abs(e["total"] - e0) for e in energies) / scale)
+        assert max(e["elastic"] for e in energies) > 0 and \
+            max(e["kinetic"] for e in energies) > 0.1 * scale     # the beam swings and bends
+        assert max(np.abs(system.constraints(s.q)[0]).max() for s in states) < 1e-9
+    assert drifts[0] < 3e-6
+    orders = np.log2(np.array(drifts[:-1]) / np.array(drifts[1:]))
+    assert np.all(np.abs(orders - 2.0) < 0.3), orders
+
+
+def test_energy_balance_of_a_driven_damped_swing():
+    """P2 (motor torque 1000 + 300 sin 3t, damping beta K) for 1 s: E(t) - E(0) equals the
+    work of the applied loads minus the structural dissipation, integral of
+    (Q_loads . w - w^T D w) dt (trapezoidal rule on the steps). The balance's error falls at
+    order 2 (seen 2.7e-3, 6.6e-4, 1.7e-4 of the 163 J of work): a load, a damping force or
+    an inertia term wrong in the equations of motion would leave it at O(1)."""
+    plant = build_plant(load_scene(SCENARIOS / "pendulum_torque.toml"))
+    system = plant.system
+    _, D = system.modal_matrices()
+
+    def power(q, w, t):
+        return system.load_forces(q, w, t, plant.inputs) @ w - w @ D @ w
+
+    errors = []
+    for h in (1e-3, 5e-4, 2.5e-4):
+        integ = GeneralizedAlpha(system, plant.q0, plant.w0, step=h, rho_inf=1.0,
+                                 inputs=plant.inputs)
+        energy = [system.energy(plant.q0, plant.w0)["total"]]
+        p = [power(plant.q0, plant.w0, 0.0)]
+        for k in range(1, int(round(1.0 / h)) + 1):
+            integ.advance_to(k * h)
+            energy.append(system.energy(integ.state.q, integ.state.w)["total"])
+            p.append(power(integ.state.q, integ.state.w, k * h))
+        p = np.array(p)
+        work = np.concatenate([[0.0], np.cumsum(0.5 * h * (p[1:] + p[:-1]))])
+        errors.append(np.abs(np.array(energy) - energy[0] - work).max() / np.abs(work).max())
+    assert errors[-1] < 3e-4
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(np.abs(orders - 2.0) < 0.3), orders
 
 
 def test_rigid_limit_matches_compound_pendulum():
@@ -88,13 +127,26 @@ def test_rigid_limit_matches_compound_pendulum():
     assert np.abs(L * np.sin(wrong) - tips[:, 1]).max() > 5 * np.abs(tips - ref).max()
 
 
-def test_second_order_convergence():
-    """Order from successive differences |y_h - y_h/2| at steps in the asymptotic range
-    (omega_max h < 1 for the highest retained mode)."""
+@pytest.mark.parametrize("rho_inf, steps", [
+    pytest.param(0.0, (2.5e-4, 1.25e-4), marks=pytest.mark.slow), (0.5, (5e-4, 2.5e-4)),
+    (0.8, (1e-3, 5e-4)), (1.0, (1e-3, 5e-4))])
+def test_second_order_convergence(rho_inf, steps):
+    """The tip's error at 0.3 s against a run at an eighth of the smaller step falls as h^2
+    for every spectral radius, from the most dissipative (0) to none (1) (Chung & Hulbert
+    1993). The more numerical dissipation, the smaller the steps where that order shows
+    (seen: at rho_inf = 0 the error is not yet monotone from 1 to 0.5 ms, then falls at
+    order 2.26 from 0.25 ms; at 0.5, order 2.27 from 0.5 ms; at 0.8 and 1, 2.0 from 1 ms)."""
     system, q0 = flexible_pendulum(n_modes=2, elements=6)
-    tips = [run(system, q0, h, 0.3)[1][0].q.r[1] for h in (1e-3, 5e-4, 2.5e-4)]
-    d1, d2 = np.linalg.norm(tips[0] - tips[1]), np.linalg.norm(tips[1] - tips[2])
-    assert abs(np.log2(d1 / d2) - 2.0) < 0.3
+
+    def tip(h):
+        integ = GeneralizedAlpha(system, q0, np.zeros(system.n), step=h, rho_inf=rho_inf,
+                                 newton_tol=1e-13)
+        integ.advance_to(0.3)
+        return integ.state.q.r[1]
+
+    reference = tip(steps[-1] / 8)
+    e1, e2 = (np.linalg.norm(tip(h) - reference) for h in steps)
+    assert abs(np.log2(e1 / e2) - 2.0) < 0.35
 
 
 def test_state_round_trip_is_bit_identical():

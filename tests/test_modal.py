@@ -109,8 +109,11 @@ def test_mode_selection_by_count_and_cutoff(beam):
     assert np.allclose(cut, all10[all10 <= 100.0], rtol=1e-10) and cut.size >= 3
     both = normal_modes(beam, 2, max_frequency_hz=100.0).frequencies_hz
     assert both.size == 2
+    # Craig-Bampton by cut-off: the 12 interface DOFs less the 6 rigid motions, plus the
+    # fixed-interface modes up to 150 Hz (those of the beam clamped at both ends: 5 here)
     cb = craig_bampton(beam, [0, 20], None, max_frequency_hz=150.0)
-    assert cb.shapes.shape[1] >= 6
+    clamped = normal_modes(fix(beam, [0, 20]), None, max_frequency_hz=150.0).frequencies_hz
+    assert clamped.size == 5 and cb.shapes.shape[1] == 6 + clamped.size
 
 
 def test_invariants_mass_centre_and_inertia(beam, steel):

@@ -163,3 +163,32 @@ def test_size_mismatch_and_nan_matrix(steel, tmp_path):
         read_matrix_market(k, m, mapping, nodes)
     with pytest.raises(InputError, match="missing.lis: file not found"):
         read_matrix_market(k, k, mapping, tmp_path / "missing.lis")
+
+
+def test_cdb_nodes_are_the_rst_nodes():
+    """HexBeam.cdb is the archive of the model of file.full and file.rst: its node reader
+    gives the node numbers and coordinates the result file holds."""
+    from flexfmu.fe.readers.ansys_binary import read_archive_nodes
+    ids, coords = read_archive_nodes(examples.hexarchivefile)
+    rst = reader.read_binary(examples.rstfile)
+    assert np.array_equal(ids, rst.mesh.nnum)
+    assert np.abs(coords - np.asarray(rst.mesh.nodes)[:, :3]).max() < 1e-12
+
+
+def test_full_file_with_nodes_from_an_archive(tmp_path, capsys):
+    """read_full(nodes=...) and `flexfmu modes --nodes`: the .full file copied alone (no
+    .rst beside it) takes its coordinates from the .cdb, and gives the model that the .rst
+    beside the original gives."""
+    import shutil
+    from flexfmu.cli import main
+    alone = tmp_path / "model.full"
+    shutil.copy(examples.fullfile, alone)
+    with pytest.raises(InputError, match="node coordinates"):
+        read_full(alone)
+    model = read_full(alone, nodes=examples.hexarchivefile)
+    reference = read_full(examples.fullfile)
+    assert np.abs(model.coords - reference.coords).max() < 1e-12      # text against binary
+    assert (model.stiffness != reference.stiffness).nnz == 0
+    assert main(["modes", str(alone), "--nodes", examples.hexarchivefile, "--count", "3"]) == 0
+    text = capsys.readouterr().out
+    assert "1283.200369" in text and "5781.974862" in text

@@ -38,12 +38,12 @@ def test_modes_csv_of_the_beam_scene(tmp_path):
 
 
 def test_modes_of_a_full_file(capsys):
-    reader = pytest.importorskip("ansys.mapdl.reader")
+    """The .full fixture shipped with ansys-mapdl-reader: the frequencies it publishes."""
+    pytest.importorskip("ansys.mapdl.reader")
     from ansys.mapdl.reader import examples
     assert main(["modes", examples.fullfile, "--count", "3"]) == 0
     text = capsys.readouterr().out
     assert "1283.200369" in text and "5781.974862" in text
-    assert reader is not None
 
 
 def test_command_line_entry_point(tmp_path):

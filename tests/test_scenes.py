@@ -25,11 +25,14 @@ def peak_error(y, ref):
     return np.abs(y - ref).max() / np.abs(ref).max()
 
 
-@pytest.mark.parametrize("name, exact", [("beam_static.toml", beam_centre_step),
-                                         ("beam_harmonic.toml", beam_centre_harmonic)])
-def test_beam_against_exact_series(name, exact):
+@pytest.mark.parametrize("name, exact, bound", [("beam_static.toml", beam_centre_step, 1e-3),
+                                                ("beam_harmonic.toml", beam_centre_harmonic, 5e-4)])
+def test_beam_against_exact_series(name, exact, bound):
+    """The exact Euler-Bernoulli modal series (301 terms, tests/reference.py): the 10-mode,
+    20-element model is off by the modes it leaves out and its element error (seen 5.5e-4
+    and 3.6e-4 of the peak); the bounds sit just above."""
     r = simulate(load_scene(SCENARIOS / name))
-    assert peak_error(r.values["uy_center"], exact(r.t)) < 5e-3
+    assert peak_error(r.values["uy_center"], exact(r.t)) < bound
     if name == "beam_static.toml":     # oscillates between 0 and twice F L^3 / (48 EI)
         assert r.values["uy_center"].min() == pytest.approx(2 * -9.662e-3, rel=0.01)
 
@@ -44,18 +47,20 @@ def test_beam_converges_with_modes_and_elements(tmp_path):
     assert errs[0] > errs[1] > errs[2]
 
 
-@pytest.mark.parametrize("name, load", [
-    ("plate_gravity.toml", None),
-    ("plate_gravity_harmonic.toml", lambda t: -100.0 * np.sin(300.0 * t))])
-def test_plate_against_full_fe_integration(name, load):
+@pytest.mark.parametrize("name, load, bound", [
+    ("plate_gravity.toml", None, 5e-4),
+    ("plate_gravity_harmonic.toml", lambda t: -100.0 * np.sin(300.0 * t), 5e-3)])
+def test_plate_against_full_fe_integration(name, load, bound):
     """The 40-mode reduction against the full FE model under the same average-acceleration
     time integration (h = 1e-4 s): the reference is exact in space, not in time, so the
-    plant runs generalized-alpha with rho_inf = 1 (that same scheme), not modal_exact."""
+    plant runs generalized-alpha with rho_inf = 1 (that same scheme), not modal_exact. What
+    is left is the modal truncation: seen 3.5e-4 (S1) and 3.9e-3 of the peak (S2, whose
+    300 rad/s point load excites modes above the 40 retained); the bounds sit just above."""
     scene = load_scene(SCENARIOS / name)
     scene = replace(scene, solver=replace(scene.solver, method="generalized_alpha"))
     r = simulate(scene)
     ref = plate_full_newmark(scene.bodies["plate"].model, load)
-    assert peak_error(r.values["uz_center"], ref) < 0.01
+    assert peak_error(r.values["uz_center"], ref) < bound
 
 
 def test_plate_static_part_against_analytic():
@@ -95,6 +100,31 @@ def test_torque_driven_swing_range():
     angle = np.degrees(r.values["motor_angle"])
     assert angle.min() == pytest.approx(-51.0, abs=1.5)
     assert angle.max() == pytest.approx(11.0, abs=1.5)
+
+
+def tip_deviation(a, b) -> float:
+    return max(float(np.abs(a.values[k] - b.values[k]).max()) for k in ("tip_x", "tip_y"))
+
+
+def test_torque_driven_tip_against_a_substructured_beam(tmp_path):
+    """P2's tip against an independent model of the same beam: five flexible segments
+    welded end to end (benchmarks/frames.py), each deforming five times less about its own
+    frame, so the terms linear FFRF leaves out (second order in the deformation) shrink:
+    the chain converges (4 against 5 segments: seen 1.4e-6 m) to the geometrically
+    nonlinear swing. The one-body model is off by its second-order terms (seen 4.6e-5 m);
+    the bound 1e-4 m is one a rigid beam fails (seen 4.7e-4 m), so the test sees the
+    flexibility that the swing range cannot."""
+    from benchmarks.frames import segmented
+    runs = {}
+    for n in (4, 5):
+        path = tmp_path / f"segments_{n}.toml"
+        path.write_text(segmented(n, attached=False))
+        runs[n] = simulate(load_scene(path))
+    assert tip_deviation(runs[4], runs[5]) < 5e-6
+    assert tip_deviation(simulate(load_scene(SCENARIOS / "pendulum_torque.toml")), runs[5]) < 1e-4
+    rigid = scene_variant(tmp_path, "pendulum_torque.toml",
+                          ("youngs_modulus = 207e9", "youngs_modulus = 207e15"))
+    assert tip_deviation(simulate(rigid), runs[5]) > 1e-4
 
 
 def test_pid_holds_the_tip_height():

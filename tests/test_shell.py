@@ -119,12 +119,19 @@ def test_centre_bending_stress(steel):
     # q < 0 sags the plate: the top fibre (z = +h/2) at the centre is in compression
     assert sx_top == pytest.approx(6 * 0.0231 * q * A**2 / H**2, rel=0.02)
     assert np.allclose(stress[near, 1, 0], -stress[near, 0, 0], rtol=1e-6)   # pure bending
+    # at the centre the square's symmetry makes Mx = My and the twist vanish, so the
+    # von Mises stress equals the bending stress itself (seen to 2.3e-6)
     vm = von_mises(s["shell_stress"])[near, 0, 0]
-    assert np.all(vm > 0)
+    assert np.allclose(vm, np.abs(sx_top), rtol=1e-4)
 
 
 def test_lumped_plate_mass(steel):
-    plate = rectangular_plate([0, 0, 0], [A, A], [5, 5], H, steel, lumped=True)
+    """The lumped mass holds the plate's mass, and its clamped 10 x 10 plate has Leissa's
+    omega_1 = 35.985 / a^2 sqrt(D / (rho h)) to 0.52 % (the consistent mass: 2.5 %, from
+    above); the bound 1 % would catch a lost or doubled corner mass."""
+    plate = rectangular_plate([0, 0, 0], [A, A], [10, 10], H, steel, lumped=True)
     assert plate.mass.diagonal()[plate.dof_table[:, 2]].sum() == pytest.approx(steel.density * H * A * A)
-    f = normal_modes(fix(plate, plate.node_set("boundary")), 1).frequencies_hz
-    assert np.isfinite(f).all()
+    f = normal_modes(fix(plate, plate.node_set("boundary")), 1).frequencies_hz[0]
+    D = steel.youngs_modulus * H**3 / (12 * (1 - steel.poisson_ratio**2))
+    leissa = 35.985 / A**2 * np.sqrt(D / (steel.density * H)) / (2 * np.pi)
+    assert abs(f / leissa - 1) < 1e-2

@@ -18,6 +18,10 @@ from conftest import scenario_variant as variant
 
 
 def test_100_seconds_of_damped_free_swing_stay_bounded(tmp_path):
+    """100 s at h = 10 ms. The tip stays on its 2 m circle to the beam's axial stretch under
+    the tip's weight and centrifugal pull (F L / EA with EA = 2.07e8 N: seen 1.6e-5 m at
+    most; the bound is 3 times that), never rises above its start and keeps the joint to
+    round-off."""
     path = variant(tmp_path, "pendulum_free.toml", ("end_time = 3.0", "end_time = 100.0"),
                    ("step = 1e-3", "step = 1e-2"), ("interval = 1e-3", "interval = 1e-1"))
     scene = load_scene(path)
@@ -25,9 +29,9 @@ def test_100_seconds_of_damped_free_swing_stay_bounded(tmp_path):
     r = simulate(scene, plant=plant)
     radius = np.hypot(r.values["tip_x"], r.values["tip_y"])
     assert np.all(np.isfinite(radius))
-    assert np.abs(radius - 2.0).max() < 0.01              # the tip stays on its circle
+    assert np.abs(radius - 2.0).max() < 5e-5
     assert r.values["tip_y"].max() < 1e-3                 # never above the start height
-    assert r.max_constraint_residual < 1e-9
+    assert r.max_constraint_residual < 1e-11              # seen 1.3e-13
 
 
 def test_step_ten_times_the_highest_mode_period(tmp_path):
@@ -70,8 +74,9 @@ def test_failed_run_keeps_its_samples(tmp_path, capsys):
 
 def test_undamped_swing_keeps_its_energy_for_30_s(tmp_path):
     """No structural damping, rho_inf = 0.8, h = 5 ms: the swing's energy stays (the
-    numerical dissipation acts on the stiff modes only) and the constraints hold. With
-    rho_inf = 1 this run breaks down after 8 to 15 s (benchmarks/stability.py)."""
+    numerical dissipation acts on the stiff modes only; seen 0.018 J of the 1132 J swing
+    scale at most, sampled every 0.1 s) and the constraints hold. With rho_inf = 1 this run
+    breaks down after 8 to 15 s (benchmarks/stability.py)."""
     path = variant(tmp_path, "pendulum_free.toml",
                    ("damping = { beta = 1e-3 }", "damping = { beta = 0.0 }"))
     plant = build_plant(load_scene(path))
@@ -79,11 +84,11 @@ def test_undamped_swing_keeps_its_energy_for_30_s(tmp_path):
                              inputs=plant.inputs)
     e0 = plant.system.energy(plant.q0, plant.w0)["total"]
     worst = 0.0
-    for t in range(1, 31):
-        integ.advance_to(float(t))
+    for k in range(1, 301):
+        integ.advance_to(0.1 * k)
         s = integ.state
         worst = max(worst, abs(plant.system.energy(s.q, s.w)["total"] - e0))
     phi, _ = plant.system.constraints(integ.state.q, t=30.0, inputs=plant.inputs)
     scale = 50 * 9.81 * 2 + 15.4 * 9.81                   # J: m g L of tip and beam
-    assert worst < 1e-3 * scale                            # seen: 1000 s drift 0.17 J
+    assert worst < 5e-5 * scale
     assert np.abs(phi).max() < 1e-9

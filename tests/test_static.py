@@ -1,17 +1,16 @@
 """Static equilibrium solver against analytic statics and the PID steady state."""
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from flexfmu.errors import SolverError
+from flexfmu.fe import node_at, solve_static
 from flexfmu.integrate.static import static_equilibrium
 from flexfmu.scene import load_scene
 from flexfmu.sim.plant import build_plant
 from flexfmu.sim.run import simulate
 
-SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+from conftest import SCENARIOS, scenario_variant
 
 
 def test_beam_static_deflection_from_the_modal_model():
@@ -39,11 +38,19 @@ def test_no_equilibrium_is_reported():
 
 
 def test_static_initial_state(tmp_path):
-    """S1 started from static equilibrium under gravity stays there."""
-    text = (SCENARIOS / "plate_gravity.toml").read_text().replace(
-        "rho_inf = 1.0", 'rho_inf = 1.0\ninitial_state = "static"').replace("end_time = 0.1", "end_time = 0.01")
-    path = tmp_path / "plate.toml"
-    path.write_text(text)
-    r = simulate(load_scene(path))
+    """S1 started from static equilibrium under gravity stays there (seen to 4e-20 m). The
+    start is the full FE model's static deflection to the 40 modes' truncation (seen
+    -1.3e-4 of it), which is Timoshenko's 0.00126 q a^4 / D = -5.02e-5 m to the mesh."""
+    path = scenario_variant(tmp_path, "plate_gravity.toml",
+                            ("rho_inf = 1.0", 'rho_inf = 1.0\ninitial_state = "static"'),
+                            ("end_time = 0.1", "end_time = 0.01"))
+    scene = load_scene(path)
+    r = simulate(scene)
     uz = r.values["uz_center"]
-    assert uz[0] < -4e-5 and np.abs(uz - uz[0]).max() < 1e-6 * abs(uz[0]) + 1e-12
+    model = scene.bodies["plate"].model
+    gravity = np.zeros(model.n_dof)
+    gravity[model.dof_table[:, 2]] = -9.81
+    full = solve_static(model, model.mass @ gravity)[model.dof_table[node_at(model, [0.5, 0.5, 0.0]), 2]]
+    assert uz[0] == pytest.approx(full, rel=5e-4)
+    assert uz[0] == pytest.approx(0.00126 * -7700 * 0.01 * 9.81 / 18956.0, rel=0.01)
+    assert np.abs(uz - uz[0]).max() < 1e-9 * abs(uz[0])
