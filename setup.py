@@ -1,5 +1,6 @@
 """Compiles the native kernel (flexfmu/native/src) at install time; everything else is in
-pyproject.toml."""
+pyproject.toml. Without a C compiler the install goes on without it, and the plant steps
+in Python (``Plant.engine`` says why)."""
 
 from pathlib import Path
 
@@ -19,6 +20,7 @@ class PlainLibrary(build_ext):
 
 setup(
     ext_modules=[Extension("flexfmu.native._kernel", sources=SOURCES, libraries=["m"],
-                           extra_compile_args=["-std=c99", "-O3", "-fvisibility=hidden"])],
+                           extra_compile_args=["-std=c99", "-O3", "-fvisibility=hidden"],
+                           optional=True)],
     cmdclass={"build_ext": PlainLibrary},
 )

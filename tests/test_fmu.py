@@ -403,7 +403,7 @@ def test_example_script(fmu, tmp_path):
     assert "tip_y(0.2 s)" in proc.stdout and out.stat().st_size > 10_000
 
 
-def test_build_errors(tmp_path, capsys):
+def test_build_errors(tmp_path, capsys, compiler):
     from fmu_build.__main__ import main
     assert main([str(SCENARIOS / "pendulum_free.toml"), "-o", str(tmp_path / "x.zip")]) == 2
     assert "must end in .fmu" in capsys.readouterr().err
@@ -411,7 +411,7 @@ def test_build_errors(tmp_path, capsys):
     assert main([str(bad), "-o", str(tmp_path / "x.fmu")]) == 2
 
 
-def test_fmu_of_a_scene_in_joint_coordinates(tmp_path):
+def test_fmu_of_a_scene_in_joint_coordinates(tmp_path, compiler):
     """The pendulum with its frame on the hinge runs in joint coordinates, inside the FMU
     as in-process: the same tip to 1e-12 m, and its state round trip stays bit-identical."""
     interface = 'interface = ["start", "end"]'
@@ -500,3 +500,18 @@ def test_state_restored_straight_after_instantiation_steps_on(runtime, unzipped,
     assert fresh.getRealStatus(fmi2LastSuccessfulTime) == pytest.approx(0.03, abs=1e-12)
     close(s)
     close(fresh)
+
+
+def test_a_damaged_plant_image_is_refused_at_instantiation(unzipped, tmp_path, capsys):
+    """resources/plant.img truncated: fmi2Instantiate returns NULL and logs why."""
+    copy = tmp_path / "damaged"
+    shutil.copytree(unzipped, copy)
+    image = copy / "resources" / "plant.img"
+    image.write_bytes(image.read_bytes()[:1000])
+    md = read_model_description(copy)
+    s = FMU2Slave(guid=md.guid, unzipDirectory=str(copy),
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName="damaged")
+    with pytest.raises(Exception, match="Failed to instantiate"):
+        s.instantiate()
+    assert "plant image: checksum mismatch: the file is truncated or corrupted" in \
+        capsys.readouterr().out

@@ -26,8 +26,8 @@ def differences(scene, steps, sensors):
     """max |joint - absolute| of each sensor at each step size."""
     out = []
     for h in steps:
-        joint = simulate(with_solver(scene, step=h, coordinates="joint"))
-        absolute = simulate(with_solver(scene, step=h, coordinates="absolute"))
+        joint = simulate(with_solver(scene, step=h, coordinates="joint"))   # in Python
+        absolute = simulate(with_solver(scene, step=h, coordinates="absolute", kernel="python"))
         assert joint.max_constraint_residual < 1e-12      # the tree joints hold exactly
         out.append([np.abs(joint.values[k] - absolute.values[k]).max() for k in sensors])
     return np.array(out)
@@ -124,10 +124,10 @@ def test_pendulum_with_its_frame_on_the_hinge_runs_in_joint_coordinates(tmp_path
                             ('interface = ["start", "end"]',
                              'interface = ["start", "end"]\nframe = "start"'),
                             ("end_time = 3.0", "end_time = 1.0"))
-    scene = load_scene(path)
+    scene = with_solver(load_scene(path), kernel="python")      # joint coordinates: Python
     plant = build_plant(scene)
     assert any("'motor' (revolute) in joint coordinates" in s for s in plant.shortcuts)
-    assert plant.integrated.n == plant.system.n - 5
+    assert plant.integrated.n == plant.system.n - 5 and plant.kernel is None
     joint = simulate(scene, plant=plant)
     absolute = simulate(with_solver(scene, coordinates="absolute"))
     for k in ("tip_x", "tip_y"):

@@ -17,13 +17,17 @@ import numpy as np
 import pytest
 
 from flexfmu.errors import InputError, SolverError
-from flexfmu.native.binding import SOURCES, NativePlant
+from flexfmu.native.binding import SOURCES, NativePlant, library_path
 from flexfmu.scene import load_scene
 from flexfmu.sim.image import decode, encode, plant_image
 from flexfmu.sim.plant import build_plant
 from flexfmu.sim.run import events, make_integrator, simulate
 
 from conftest import SCENARIOS, scenario_variant
+
+if library_path() is None:
+    pytest.skip("the native kernel is not built (pip install found no C compiler)",
+                allow_module_level=True)
 
 SCENES = Path(__file__).parent / "scenes"
 HOST = Path(__file__).parent / "c_host" / "kernel_host.c"

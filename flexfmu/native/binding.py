@@ -49,8 +49,8 @@ def load_library(path: Path | None = None) -> C.CDLL:
     """The kernel library at ``path`` (default: the installed one), with its prototypes."""
     path = path or library_path()
     if path is None:
-        raise KernelUnavailable("the native kernel is not built; install the package with "
-                                "pip (pip install -e .), which compiles it",
+        raise KernelUnavailable("the native kernel is not built: pip install compiles it "
+                                "with a C compiler (install one, then pip install -e . again)",
                                 field="kernel", value=str(HERE))
     return _prototyped(str(path))
 
