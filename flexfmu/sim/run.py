@@ -13,8 +13,8 @@ from ..errors import InputError, SolverError
 from ..integrate.generalized_alpha import GeneralizedAlpha
 from ..integrate.modal_exact import ModalExact
 from ..integrate.partitioned import PartitionedODE
-from ..scene import Scene
 from ..native.binding import EVENT_CONTROL, EVENT_RECORD
+from ..scene import Scene
 from .compile import choose_method
 from .pid import DiscretePID
 from .plant import Plant, build_plant
