@@ -257,6 +257,30 @@ def test_sparse_iteration_matrix_gives_the_dense_answer():
     assert np.abs(dense.state.q.r - sparse.state.q.r).max() < 1e-12
 
 
+def test_the_iteration_matrix_turns_sparse_at_its_size_threshold(tmp_path):
+    """A chain of 16 flexible links (256 coordinates and 80 constraint rows: 336 unknowns,
+    above SPARSE_FROM = 300) is factored by SuperLU, a single link (21) densely by LAPACK,
+    and forcing the large one dense gives the same step to round-off."""
+    import scipy.sparse.linalg as spla
+    from benchmarks.scaling import chain_scene
+    path = tmp_path / "chain.toml"
+    results = {}
+    for links in (1, 16):
+        path.write_text(chain_scene(links))
+        plant = build_plant(replace(load_scene(path),
+                                    solver=replace(load_scene(path).solver, kernel="python")))
+        for sparse_from in (GeneralizedAlpha.SPARSE_FROM, 10**9):
+            integ = GeneralizedAlpha(plant.system, plant.q0, plant.w0, step=1e-3)
+            integ.SPARSE_FROM = sparse_from
+            integ.step()
+            results[links, sparse_from] = (integ.state.q.r.copy(),
+                                           isinstance(getattr(integ._lu[0], "__self__", None),
+                                                      spla.SuperLU))
+    assert results[16, GeneralizedAlpha.SPARSE_FROM][1] and not results[16, 10**9][1]
+    assert not results[1, GeneralizedAlpha.SPARSE_FROM][1]
+    assert np.abs(results[16, GeneralizedAlpha.SPARSE_FROM][0] - results[16, 10**9][0]).max() < 1e-13
+
+
 def test_the_two_frames_differ_at_second_order_in_the_deformation(tmp_path):
     """Mean-axis modes and modes attached at the hinge span the same motions, so the two
     pendulums agree to first order in the deformation; 10x stiffer (a tenth of the
