@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import io
 import sys
 from pathlib import Path
 
@@ -36,29 +37,35 @@ def cmd_modes(args) -> int:
             print(f"  {i:>4}  {f:>16.6f}")
             rows.append((body, i, f))
     if args.csv:
+        from .sim.output import replace_atomically
+        text = io.StringIO()
+        w = csv.writer(text)
+        w.writerow(["body", "mode", "frequency_hz"])
+        w.writerows((b, i, repr(float(f))) for b, i, f in rows)
         args.csv.parent.mkdir(parents=True, exist_ok=True)
-        with args.csv.open("w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(["body", "mode", "frequency_hz"])
-            w.writerows((b, i, repr(float(f))) for b, i, f in rows)
+        replace_atomically({args.csv: lambda fh: fh.write(text.getvalue().encode())})
     return 0
 
 
 def cmd_run(args) -> int:
     from .post.plots import plot_result
-    from .sim.run import SimulationFailed, simulate
+    from .sim.output import prepare, write_set
+    from .sim.run import SimulationFailed, SimulationInterrupted, simulate
 
     source = Path(args.scenario)
     scene = load_scene(source)
+    prepare(args.out, source.stem)              # before the run: nothing computed is lost
     try:
         result = simulate(scene, progress=True)
     except SimulationFailed as exc:
-        path = exc.partial.write_csv(args.out / f"{source.stem}.csv")
-        print(f"flexfmu: error: {exc}\n  the samples up to the failure are in {path}",
-              file=sys.stderr)
-        return 1
-    csv_path = result.write_csv(args.out / f"{source.stem}.csv")
-    result.write_npz(args.out / f"{source.stem}.npz")
+        interrupted = isinstance(exc, SimulationInterrupted)
+        reason = "interrupted" if interrupted else str(exc)
+        csv_path, npz_path = write_set(exc.partial, args.out, source.stem, partial=reason)
+        print(f"flexfmu: {'stopped' if interrupted else 'error'}: {exc}\n  the "
+              f"{exc.partial.t.size} samples so far are in {csv_path} and {npz_path}, "
+              "marked as partial", file=sys.stderr)
+        return 130 if interrupted else 1
+    csv_path, _ = write_set(result, args.out, source.stem)
     print(f"{scene.name}: {result.t.size} samples to {csv_path}; largest constraint "
           f"residual {result.max_constraint_residual:.2g}")
     for label in result.removed_constraints:

@@ -67,9 +67,9 @@ def test_failed_run_keeps_its_samples(tmp_path, capsys):
                    ("offset = 1000.0, amplitude = 300.0", "offset = 1e6, amplitude = 0.0"))
     with pytest.warns(DeformationWarning):
         assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 1
-    assert "samples up to the failure" in capsys.readouterr().err
+    assert "samples so far" in capsys.readouterr().err
     rows = list(csv.reader((tmp_path / "out" / "pendulum_torque.csv").open()))
-    assert rows[0][0] == "t" and len(rows) >= 3
+    assert rows[0][0] == "t" and len(rows) >= 3 and rows[-1][0].startswith("# partial: ")
 
 
 def test_undamped_swing_keeps_its_energy_for_30_s(tmp_path):

@@ -4,7 +4,6 @@ controller loop at its own sampling instants."""
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
@@ -32,20 +31,6 @@ class Result:
     removed_constraints: tuple = ()
     max_constraint_residual: float = 0.0
 
-    def write_csv(self, path) -> Path:
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        names = list(self.values)
-        table = np.column_stack([self.t] + [self.values[n] for n in names])
-        np.savetxt(path, table, delimiter=",", header=",".join(["t"] + names), comments="",
-                   fmt="%.17g")
-        return path
-
-    def write_npz(self, path) -> Path:
-        path = Path(path)
-        np.savez(path, t=self.t, **{f"sensor_{k}": v for k, v in self.values.items()})
-        return path
-
 
 class SimulationFailed(SolverError):
     """The integration stopped; ``partial`` holds the samples up to the last good one."""
@@ -53,6 +38,10 @@ class SimulationFailed(SolverError):
     def __init__(self, message: str, partial: Result):
         super().__init__(message)
         self.partial = partial
+
+
+class SimulationInterrupted(SimulationFailed):
+    """The run was interrupted (Ctrl-C); ``partial`` holds the samples so far."""
 
 
 def grid(end_time: float, interval: float) -> np.ndarray:
@@ -132,6 +121,9 @@ def _run_python(scene: Scene, plant: Plant, times, control, record, bar) -> Resu
             integ.advance_to(t)
         except SolverError as exc:
             raise SimulationFailed(f"{scene.file}: {exc}", result()) from None
+        except KeyboardInterrupt:
+            raise SimulationInterrupted(f"{scene.file}: interrupted before t = {t:.6g} s",
+                                        result()) from None
         s = integ.state
         # one sample per instant: the controller's sensor, the outputs and the constraint
         # check share its marker states; input sensors see the controller's new value,
@@ -163,22 +155,28 @@ def _run_native(scene: Scene, plant: Plant, times, control, record, bar) -> Resu
     flags = np.where(control, EVENT_CONTROL, 0) | np.where(record, EVENT_RECORD, 0)
     watch = DeformationWatch(plant.system)
     rows, residuals, recorded_t = [], [0.0], []
-    failure = None
-    for start in range(0, times.size, CHUNK):
-        part = slice(start, start + CHUNK)
-        values, drift, modal, failure = instance.run_events(times[part], flags[part])
-        done = times[part][record[part]][:len(values)]
-        watch.check_rows(done, modal)
-        rows.append(values)
-        residuals.extend(drift)
-        recorded_t.extend(done)
-        if failure:
-            break
-        bar.update(float(times[part][-1]) - bar.n)
+    failure, interrupted = None, False
+    try:
+        for start in range(0, times.size, CHUNK):
+            part = slice(start, start + CHUNK)
+            values, drift, modal, failure = instance.run_events(times[part], flags[part])
+            done = times[part][record[part]][:len(values)]
+            rows.append(values)
+            residuals.extend(drift)
+            recorded_t.extend(done)
+            watch.check_rows(done, modal)
+            if failure:
+                break
+            bar.update(float(times[part][-1]) - bar.n)
+    except KeyboardInterrupt:                 # between two kernel calls: the rows so far
+        interrupted = True
     table = np.concatenate(rows) if rows else np.zeros((0, len(plant.sensors)))
     result = Result(scene.name, np.array(recorded_t),
                     {name: table[:, k].copy() for k, name in enumerate(plant.sensors)},
                     tuple(plant.removed_constraints), max(residuals))
+    if interrupted:
+        raise SimulationInterrupted(f"{scene.file}: interrupted at t = {instance.t:.6g} s",
+                                    result)
     if failure:
         raise SimulationFailed(f"{scene.file}: {failure}", result)
     return result
