@@ -192,3 +192,27 @@ def test_full_file_with_nodes_from_an_archive(tmp_path, capsys):
     assert main(["modes", str(alone), "--nodes", examples.hexarchivefile, "--count", "3"]) == 0
     text = capsys.readouterr().out
     assert "1283.200369" in text and "5781.974862" in text
+
+
+@pytest.mark.parametrize("name, nodes, message, named", [
+    ("file.full", None, "not a readable ANSYS .full file", "cut"),
+    ("file.rst", "nodes", "not a readable ANSYS result file", "cut"),   # its reader aborts
+    ("HexBeam.cdb", "nodes", "have no coordinates", "full")])  # it reads its first 10 nodes
+def test_truncated_binary_files_are_one_line_errors(tmp_path, name, nodes, message, named):
+    """The first 1000 bytes of a file: the native reader, which can abort its process on
+    such input, runs in a child process, so the command answers one line and exit 2 (a cut
+    archive still holds its first nodes: the model then lacks the others)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+    source = Path(examples.fullfile).parent / name
+    cut = tmp_path / f"cut{source.suffix}"
+    cut.write_bytes(source.read_bytes()[:1000])
+    full = tmp_path / "model.full"
+    full.write_bytes(Path(examples.fullfile).read_bytes())
+    args = [str(cut)] if nodes is None else [str(full), "--nodes", str(cut)]
+    proc = subprocess.run([sys.executable, "-m", "flexfmu", "modes", *args],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2, proc.stderr
+    assert message in proc.stderr and str(cut if named == "cut" else full) in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr

@@ -4,27 +4,48 @@
   appear as zeroed rows and columns (listed in the file's constraint table).
 - ``.rst``: node coordinates and, for a modal analysis, frequencies and mode shapes.
 - ``.cdb``: node coordinates of an archive.
+
+The reader is native code that can abort the whole process on a truncated or corrupted
+file, so it runs in a child process (:mod:`.ansys_child`), which hands the arrays back as
+an ``.npz`` without pickles; a child that dies is reported as an error naming the file.
 """
 
 from __future__ import annotations
 
+import importlib.util
+import subprocess
+import sys
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import scipy.sparse as sp
 
 from ...errors import InputError
 from ..model import FEModel
 from .common import mirror_triangle, model_from_matrices
 
 
-def _reader(path):
-    try:
-        from ansys.mapdl import reader
-    except ImportError:
+def _read_in_child(kind: str, path: Path, what: str) -> dict:
+    """The arrays the child reader gives for ``kind`` (full, rst, archive) of ``path``."""
+    if importlib.util.find_spec("ansys.mapdl.reader") is None:
         raise InputError("reading ANSYS binary files needs the optional extra: "
-                         "pip install 'flexfmu[ansys]'", where=str(path)) from None
-    return reader
+                         "pip install 'flexfmu[ansys]'", where=str(path))
+    with tempfile.TemporaryDirectory(prefix="flexfmu_ansys_") as tmp:
+        out = Path(tmp) / "arrays.npz"
+        proc = subprocess.run([sys.executable, "-m", "flexfmu.fe.readers.ansys_child", kind,
+                               str(path), str(out)], capture_output=True, text=True)
+        if proc.returncode == 0:
+            with np.load(out, allow_pickle=False) as data:
+                return {k: data[k] for k in data.files}
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    if proc.returncode > 0 and lines:
+        reason = lines[-1]
+    else:
+        reason = (f"the ANSYS reader died (exit status {proc.returncode}): the file is "
+                  "truncated or corrupted")
+    raise InputError(f"not a readable {what} ({reason})", where=str(path))
 
 
 def _exists(path) -> Path:
@@ -37,11 +58,8 @@ def _exists(path) -> Path:
 def read_archive_nodes(path):
     """Node numbers (N,) and coordinates (N, 3) [model units] of a .cdb archive."""
     path = _exists(path)
-    try:
-        archive = _reader(path).Archive(str(path))
-    except Exception as exc:              # the reader raises bare exceptions on bad files
-        raise InputError(f"not a readable ANSYS archive ({exc})", where=str(path)) from None
-    return np.asarray(archive.nnum), np.asarray(archive.nodes, float)[:, :3]
+    data = _read_in_child("archive", path, "ANSYS archive")
+    return data["node_ids"], data["coords"]
 
 
 @dataclass(frozen=True)
@@ -59,23 +77,9 @@ class ModalResult:
 def read_rst_modes(path) -> ModalResult:
     """Mode shapes, frequencies and node coordinates of a modal .rst result."""
     path = _exists(path)
-    try:
-        rst = _reader(path).read_binary(str(path))
-        node_ids = np.asarray(rst.mesh.nnum)
-        coords = np.asarray(rst.mesh.nodes, float)[:, :3]
-        sets = []
-        for i in range(rst.nsets):
-            nn, d = rst.nodal_solution(i)
-            if not np.array_equal(nn, node_ids):
-                order = {int(n): k for k, n in enumerate(nn)}
-                d = d[[order[int(n)] for n in node_ids]]
-            sets.append(np.asarray(d, float))
-        freqs = np.asarray(rst.time_values, float)
-    except InputError:
-        raise
-    except Exception as exc:
-        raise InputError(f"not a readable ANSYS result file ({exc})", where=str(path)) from None
-    shapes = np.stack(sets, axis=2)                       # (N, ndof, m)
+    data = _read_in_child("rst", path, "ANSYS result file")
+    node_ids, coords, freqs = data["node_ids"], data["coords"], data["frequencies_hz"]
+    shapes = data["shapes"]                               # (N, ndof, m)
     if not np.all(np.isfinite(shapes)):
         raise InputError("mode shapes contain NaN or infinite values", where=str(path),
                          field="nodal solution", value=None)
@@ -108,15 +112,12 @@ def _node_coordinates(path: Path, nodes):
 def read_full(path, *, nodes=None, name: str | None = None) -> FEModel:
     """FE model (K, M, constraints) of an ANSYS .full file, coordinates from ``nodes``."""
     path = _exists(path)
-    try:
-        full = _reader(path).read_binary(str(path))
-        dof_ref, k, m = full.load_km(as_sparse=True, sort=True)
-        const = np.asarray(full.const)
-        numdof = int(full._header["numdof"])
-    except InputError:
-        raise
-    except Exception as exc:
-        raise InputError(f"not a readable ANSYS .full file ({exc})", where=str(path)) from None
+    data = _read_in_child("full", path, "ANSYS .full file")
+    dof_ref, const, numdof = data["dof_ref"], data["const"], int(data["numdof"])
+    shape = tuple(data["shape"])
+    k = sp.csr_matrix((data["k_data"], (data["k_row"], data["k_col"])), shape=shape)
+    m = sp.csr_matrix((data["m_data"], (data["m_row"], data["m_col"])), shape=shape) \
+        if data["m_data"].size else None
     if numdof not in (3, 6) or dof_ref[:, 1].max() >= numdof:
         raise InputError("only structural models with UX, UY, UZ (and ROTX, ROTY, ROTZ) "
                          "are supported", where=str(path), field="DOFs per node", value=numdof)
