@@ -6,6 +6,7 @@ import argparse
 import csv
 import io
 import sys
+import warnings
 from pathlib import Path
 
 from . import __version__
@@ -104,10 +105,18 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+def _warning_line(message, category, filename, lineno, line=None) -> str:
+    """Warnings as one line a user reads, not a source location."""
+    return f"flexfmu: warning: {message}\n"
+
+
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
+    shown, warnings.formatwarning = warnings.formatwarning, _warning_line
     try:
         return args.func(args)
     except FlexfmuError as exc:
         print(f"flexfmu: error: {exc}", file=sys.stderr)
         return 2
+    finally:
+        warnings.formatwarning = shown

@@ -248,6 +248,26 @@ def test_cache_computes_once(beam, tmp_path, monkeypatch):
     assert len(calls) == 2 and len(list(tmp_path.glob("*.npz"))) == 2
 
 
+@pytest.mark.parametrize("damage", [lambda b: b[:100], lambda b: b""], ids=["truncated", "empty"])
+def test_a_damaged_cache_file_is_computed_again_with_a_warning(beam, tmp_path, damage):
+    first = reduce_cached(beam, Reduction(n_modes=3), cache_dir=tmp_path)
+    (path,) = tmp_path.glob("*.npz")
+    path.write_bytes(damage(path.read_bytes()))
+    with pytest.warns(cache_module.CacheWarning, match="cannot read reduced body"):
+        again = reduce_cached(beam, Reduction(n_modes=3), cache_dir=tmp_path)
+    assert np.array_equal(first.modes_t, again.modes_t)
+    assert np.array_equal(ReducedBody.load(path).modes_t, first.modes_t)   # written anew
+
+
+def test_a_cache_folder_that_cannot_be_written_is_left_alone_with_a_warning(beam, tmp_path):
+    blocker = tmp_path / "cache"
+    blocker.write_text("a file, not a folder")
+    with pytest.warns(cache_module.CacheWarning, match="not cached: cannot write"):
+        body = reduce_cached(beam, Reduction(n_modes=3), cache_dir=blocker)
+    assert body.stiffness.size == 3
+    assert blocker.read_text() == "a file, not a folder"
+
+
 def test_no_dense_square_matrices_on_large_models(steel):
     """Modes of a 5766-DOF plate stay far below one dense n x n array (266 MB)."""
     import tracemalloc

@@ -10,6 +10,7 @@ import hashlib
 import json
 import os
 import tempfile
+import zipfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -118,8 +119,9 @@ class ReducedBody:
         try:
             with np.load(path, allow_pickle=False) as data:
                 d = {k: data[k] for k in data.files}
-        except (OSError, ValueError) as exc:
-            raise InputError(f"cannot read reduced body ({exc})", where=str(path)) from None
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+            raise InputError(f"cannot read reduced body ({type(exc).__name__}: {exc})",
+                             where=str(path)) from None
         version = int(d.get("format_version", -1))
         if version != FORMAT_VERSION:
             raise InputError(f"unsupported format version (this flexfmu reads {FORMAT_VERSION})",
