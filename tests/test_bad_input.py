@@ -98,3 +98,46 @@ def test_unknown_keys_in_a_scenario_are_refused_with_the_known_ones(tmp_path, ta
     with pytest.raises(InputError, match=rf"{key.split('.')[-1]}.*unknown key \(known here: \[") as info:
         load_scene(path)
     assert str(path) in str(info.value)
+
+
+STRESS_ON_TIP = '\n[[sensors]]\nname = "tip_stress"\ntype = "stress"\nbody = "tip_mass"\nat = [2.0, 0.0, 0.0]\n'
+
+
+TIP_SENSOR = '[[sensors]]\nname = "tip_x"'
+
+
+@pytest.mark.parametrize("edits, message", [
+    [[(TIP_SENSOR, STRESS_ON_TIP + TIP_SENSOR)],
+     "sensors.tip_stress.body = 'tip_mass': a stress sensor needs a flexible body"],
+    [[(TIP_SENSOR, STRESS_ON_TIP + TIP_SENSOR), ("rho_inf = 0.8", "rho_inf = 0.8\nshortcuts = false")],
+     "a stress sensor needs a flexible body"],
+    [[('name = "tip_weld"', 'name = "motor"')], "joints = ['motor']: joint names must be unique"],
+    [[("interval = 1e-3", "interval = 5.0")], "output.interval = 5.0: is longer than end_time"],
+    [[('name = "tip_y"', 'name = "tip,y"')], "name = 'tip,y': must be a name"],
+    [[('name = "tip_y"', 'name = "t"')], "the name t is the time column"],
+    [[('name = "pendulum_free"', 'name = "../../x"')], "scene.name = '../../x': must be a name"],
+    [[('name = "pendulum_free"', 'name = "a/b"')], "must be a name"],
+], ids=["stress on the lumped tip", "stress on the rigid tip, no shortcuts", "duplicate joints",
+        "interval past the end", "comma in a sensor name", "sensor named t", "scene name with ..",
+        "scene name with a slash"])
+def test_scenario_mistakes_are_one_line_errors(tmp_path, capsys, edits, message):
+    """Mistakes that used to be accepted with a wrong or misleading result: `flexfmu run`
+    refuses them before any work, naming the file, the key and the value."""
+    from conftest import scenario_variant
+    from flexfmu.cli import main
+    path = scenario_variant(tmp_path, "pendulum_free.toml", *edits)
+    assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert message in err and str(path) in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_box_must_have_two_corners_of_three_numbers(tmp_path):
+    """box = [[0, 0, 0], [1]] used to be broadcast and clamped half the beam."""
+    from conftest import scenario_variant
+    from flexfmu.scene import load_scene
+    support = '\n[[bodies.beam.supports]]\nbox = [[0.0, -1.0, -1.0], [1.0]]\ndofs = ["all"]\n'
+    path = scenario_variant(tmp_path, "beam_static.toml",
+                            ("[bodies.beam.modes]", support + "\n[bodies.beam.modes]"))
+    with pytest.raises(InputError, match=r"box .*must be \[\[xmin, ymin, zmin\], \[xmax, ymax, zmax\]\]"):
+        load_scene(path)

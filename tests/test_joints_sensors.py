@@ -147,8 +147,8 @@ def test_sensor_errors(tmp_path):
     text = joint("ball", "spherical", motion='{ type = "constant", value = 0.0 }')
     with pytest.raises(InputError, match="only revolute and prismatic"):
         scene(tmp_path, text)
-    with pytest.raises(InputError, match="no stress recovery"):
-        build_plant(scene(tmp_path, sensor("s", "stress", body="bob", at=[1.0, 0.0, 0.0])))
+    with pytest.raises(InputError, match="sensors.s.body = 'bob': a stress sensor needs a flexible body"):
+        scene(tmp_path, sensor("s", "stress", body="bob", at=[1.0, 0.0, 0.0]))
 
 
 def test_modal_damping_ratio_decay(tmp_path):

@@ -145,8 +145,13 @@ def select_nodes(t: Table, model: FEModel) -> np.ndarray:
             return np.array([node_at(model, t.numbers("at", length=3))])
         if key == "box":
             box = t.raw("box")
-            if not (isinstance(box, list) and len(box) == 2):
-                raise t.error("box", "must be [[xmin, ymin, zmin], [xmax, ymax, zmax]]", box)
+            corners = isinstance(box, list) and len(box) == 2 and all(
+                isinstance(c, list) and len(c) == 3 and all(
+                    not isinstance(x, bool) and isinstance(x, (int, float)) and np.isfinite(x)
+                    for x in c) for c in box)
+            if not corners or any(lo > hi for lo, hi in zip(*box)):
+                raise t.error("box", "must be [[xmin, ymin, zmin], [xmax, ymax, zmax]] with "
+                              "each min <= max", box)
             return nodes_in_box(model, *box)
         ids = t.raw("node_ids")
         if not isinstance(ids, list) or not ids:

@@ -137,7 +137,7 @@ def read_joint(t: Table) -> JointSpec:
     # at_j: where the joint sits on body j when that differs from ``at`` in the initial
     # placement; assembly then moves the bodies until the joint closes
     at_j = tuple(t.numbers("at_j", list(at), length=3))
-    spec = JointSpec(t.string("name"), kind, Attachment(t.string("body_i"), at),
+    spec = JointSpec(t.name("name"), kind, Attachment(t.string("body_i"), at),
                      Attachment(t.string("body_j"), at_j),
                      tuple(t.numbers("axis", [0.0, 0.0, 1.0], length=3)))
     if max(abs(x) for x in spec.axis) == 0:
@@ -153,7 +153,7 @@ def read_joint(t: Table) -> JointSpec:
 
 def read_load(t: Table) -> LoadSpec:
     kind = t.string("type", choices=("force", "torque", "joint_motor", "spring_damper"))
-    name = t.string("name")
+    name = t.name("name")
     if kind == "joint_motor":
         spec = LoadSpec(name, kind, None, (0.0, 0.0, 1.0), read_signal(t.table("signal")),
                         joint=t.string("joint"))
@@ -172,7 +172,7 @@ def read_load(t: Table) -> LoadSpec:
 
 def read_sensor(t: Table) -> SensorSpec:
     kind = t.string("type", choices=SENSOR_KINDS)
-    name = t.string("name")
+    name = t.name("name")
     if kind in ("position", "velocity", "acceleration", "displacement"):
         spec = SensorSpec(name, kind, read_attachment(t),
                           t.string("component", choices=tuple(COMPONENTS)),
@@ -220,6 +220,9 @@ def read_solver(t: Table | None) -> SolverSpec:
 
 def read_output(t: Table) -> OutputSpec:
     spec = OutputSpec(t.number("end_time", positive=True), t.number("interval", 1e-3, positive=True))
+    if spec.interval > spec.end_time:
+        raise t.error("interval", f"is longer than end_time = {spec.end_time!r}: the run would "
+                      "give one sample", spec.interval)
     t.done()
     return spec
 

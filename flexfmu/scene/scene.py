@@ -9,7 +9,7 @@ from .bodies import FlexibleBody, RigidBody, read_body, read_material
 from .dynamics import (OutputSpec, PIDSpec, SolverSpec, read_controller, read_joint,
                        read_load, read_output, read_sensor, read_solver)
 from ..mbs.signals import Input
-from .toml_table import read_toml
+from .toml_table import NAME, check_name, read_toml
 
 
 @dataclass(frozen=True)
@@ -44,7 +44,7 @@ def load_scene(path, *, with_fe: bool = True) -> Scene:
     path = Path(path)
     root = read_toml(path)
     head = root.table("scene")
-    name = head.string("name", path.stem)
+    name = head.name("name", path.stem if NAME.fullmatch(path.stem) else "scene")
     description = head.string("description", "")
     gravity = tuple(head.numbers("gravity", [0.0, 0.0, 0.0], length=3))
     head.done()
@@ -54,7 +54,11 @@ def load_scene(path, *, with_fe: bool = True) -> Scene:
               for k, t in bodies_table.items()}
     if not bodies:
         raise bodies_table.error("", "a scene needs at least one body")
+    for key in bodies:
+        check_name(key, lambda reason: bodies_table.error(key, reason, key))
     inputs_table = root.table("inputs", {})
+    for key in inputs_table.data:
+        check_name(key, lambda reason: inputs_table.error(key, reason, key))
     inputs = {k: inputs_table.number(k) for k in list(inputs_table.data)}
     scene = Scene(
         name=name, description=description, file=str(path), bodies=bodies, gravity=gravity,
@@ -97,8 +101,18 @@ def check_names(scene: Scene, root) -> None:
             need(s.joint in joints, f"sensors.{s.name}.joint", s.joint, "joint")
         if s.kind == "input":
             need(s.signal in scene.inputs, f"sensors.{s.name}.input", s.signal, "input")
-    if len(set(sensors)) != len(sensors):
-        raise root.error("sensors", "sensor names must be unique", sensors)
+    for kind, names in (("joint", [j.name for j in scene.joints]),
+                        ("load", [l.name for l in scene.loads]), ("sensor", sensors)):
+        repeated = sorted({n for n in names if names.count(n) > 1})
+        if repeated:
+            raise root.error(f"{kind}s", f"{kind} names must be unique; repeated", repeated)
+    if "t" in sensors:
+        raise root.error("sensors", "the name t is the time column of the results", "t")
+    for s in scene.sensors:
+        if s.kind in ("stress", "modal") and not isinstance(scene.bodies.get(s.where.body),
+                                                            FlexibleBody):
+            raise root.error(f"sensors.{s.name}.body", f"a {s.kind} sensor needs a flexible "
+                             "body", s.where.body)
     c = scene.controller
     if c is not None:
         need(c.output in scene.inputs, "controller.output", c.output, "input")

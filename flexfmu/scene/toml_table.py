@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 import tomllib
 from pathlib import Path
 
@@ -84,6 +85,13 @@ class Table:
             raise self.error(key, "must be true or false", v)
         return v
 
+    def name(self, key, default=_MISSING) -> str:
+        """A name that becomes a CSV column, an FMU variable or a file name: a letter or
+        underscore, then letters, digits and underscores."""
+        v = self.string(key, default)
+        check_name(v, lambda reason: self.error(key, reason, v))
+        return v
+
     def numbers(self, key, default=_MISSING, *, length=None) -> list[float]:
         v = self.raw(key, default)
         ok = isinstance(v, list) and all(
@@ -117,3 +125,13 @@ class Table:
         if unknown:
             raise self.error(unknown[0], f"unknown key (known here: {sorted(self._used)})",
                              self.data[unknown[0]])
+
+
+NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
+def check_name(value, error) -> None:
+    """Raise ``error(reason)`` unless ``value`` is identifier-like (see :meth:`Table.name`)."""
+    if not isinstance(value, str) or not NAME.fullmatch(value):
+        raise error("must be a name: a letter or underscore, then letters, digits and "
+                    "underscores (it becomes a column, a variable or a file name)")
