@@ -10,7 +10,7 @@ import warnings
 from pathlib import Path
 
 from . import __version__
-from .errors import FlexfmuError
+from .errors import FlexfmuError, InputError
 from .fe.readers import read_full
 from .modal.eigen import normal_modes
 from .scene import load_scene
@@ -28,6 +28,9 @@ def _models(source: Path, nodes: Path | None):
 
 
 def cmd_modes(args) -> int:
+    if args.csv is not None and args.csv.is_dir():
+        raise InputError("is a folder: give the CSV file to write", field="--csv",
+                         value=str(args.csv))
     rows = []
     for body, model in _models(Path(args.source), args.nodes):
         modes = normal_modes(model, args.count)
@@ -72,8 +75,11 @@ def cmd_run(args) -> int:
     for label in result.removed_constraints:
         print(f"  redundant constraint removed: {label}")
     if args.plot:
-        for p in plot_result(result, args.out):
+        figures = plot_result(result, args.out)
+        for p in figures:
             print(f"  figure: {p}")
+        if not figures:
+            print("  no figures: the scene has no sensors")
     return 0
 
 

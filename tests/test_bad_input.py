@@ -141,3 +141,49 @@ def test_a_box_must_have_two_corners_of_three_numbers(tmp_path):
                             ("[bodies.beam.modes]", support + "\n[bodies.beam.modes]"))
     with pytest.raises(InputError, match=r"box .*must be \[\[xmin, ymin, zmin\], \[xmax, ymax, zmax\]\]"):
         load_scene(path)
+
+
+def test_files_that_are_not_scenarios_are_named(tmp_path, capsys):
+    """`flexfmu run` on an FE file, a folder, UTF-16 or non-UTF-8 text: one line each; a
+    UTF-8 byte-order mark is read as the text it marks."""
+    from conftest import SCENARIOS
+    from flexfmu.cli import main
+    text = (SCENARIOS / "pendulum_free.toml").read_text().replace("end_time = 3.0", "end_time = 0.01")
+    cases = {"model.full": (b"\x00\x01binary", "is not a scenario file"),
+             "utf16.toml": (text.encode("utf-16"), "is UTF-16 text: save it as UTF-8"),
+             "latin1.toml": ("# Gr\u00fc\u00dfe\n".encode("latin-1") + text.encode(), "is not UTF-8 text")}
+    for name, (data, message) in cases.items():
+        (tmp_path / name).write_bytes(data)
+        assert main(["run", str(tmp_path / name), "--out", str(tmp_path / "out")]) == 2
+        err = capsys.readouterr().err
+        assert message in err and len(err.strip().splitlines()) == 1, err
+    (tmp_path / "folder.toml").mkdir()
+    assert main(["run", str(tmp_path / "folder.toml"), "--out", str(tmp_path / "out")]) == 2
+    assert "is a folder" in capsys.readouterr().err
+    (tmp_path / "bom.toml").write_bytes(b"\xef\xbb\xbf" + text.encode())
+    assert main(["run", str(tmp_path / "bom.toml"), "--out", str(tmp_path / "out")]) == 0
+
+
+def test_sizes_are_checked_before_anything_is_allocated(tmp_path, capsys):
+    """end_time = 1e9 at a 1 ms interval (1e12 samples, 7 TiB of time stamps) is refused
+    when the file is read, naming what is too big."""
+    from conftest import scenario_variant
+    from flexfmu.cli import main
+    path = scenario_variant(tmp_path, "pendulum_free.toml", ("end_time = 3.0", "end_time = 1e9"))
+    assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
+    assert "gives 1e+12 samples" in capsys.readouterr().err
+    path = scenario_variant(tmp_path, "pendulum_pid.toml", ("period = 1e-3", "period = 1e-12"))
+    assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
+    assert "controller.period = 1e-12: is shorter than 1 ns" in capsys.readouterr().err
+
+
+def test_modes_csv_into_a_folder_and_plot_without_sensors(tmp_path, capsys):
+    from conftest import SCENARIOS
+    from flexfmu.cli import main
+    assert main(["modes", str(SCENARIOS / "beam_static.toml"), "--csv", str(tmp_path)]) == 2
+    assert "--csv" in capsys.readouterr().err
+    text = (SCENARIOS / "pendulum_free.toml").read_text().replace("end_time = 3.0", "end_time = 0.01")
+    bare = tmp_path / "bare.toml"
+    bare.write_text(text[:text.index("[[sensors]]")] + text[text.index("[solver]"):])
+    assert main(["run", str(bare), "--out", str(tmp_path / "out"), "--plot"]) == 0
+    assert "no figures: the scene has no sensors" in capsys.readouterr().out

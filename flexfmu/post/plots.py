@@ -12,10 +12,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 def plot_result(result, out_dir) -> list[Path]:
     """Write ``<name>_sensors.png`` (and ``<name>_tip_path.png`` when tip_x and tip_y
-    are sensors); returns the paths."""
+    are sensors); returns the paths (none for a scene without sensors)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     names = list(result.values)
+    if not names:
+        return []
     fig, axes = plt.subplots(len(names), 1, figsize=(7, 2.2 * len(names) + 0.5), sharex=True,
                              squeeze=False)
     for ax, name in zip(axes[:, 0], names):

@@ -218,11 +218,18 @@ def read_solver(t: Table | None) -> SolverSpec:
     return spec
 
 
+MAX_SAMPLES = 10**8     # output rows of one run: 0.8 GB per sensor column
+
+
 def read_output(t: Table) -> OutputSpec:
     spec = OutputSpec(t.number("end_time", positive=True), t.number("interval", 1e-3, positive=True))
     if spec.interval > spec.end_time:
         raise t.error("interval", f"is longer than end_time = {spec.end_time!r}: the run would "
                       "give one sample", spec.interval)
+    if spec.end_time / spec.interval > MAX_SAMPLES:
+        raise t.error("interval", f"gives {spec.end_time / spec.interval:.3g} samples over "
+                      f"end_time = {spec.end_time!r}, more than {MAX_SAMPLES:.0e}: take a longer "
+                      "interval or a shorter run", spec.interval)
     t.done()
     return spec
 
@@ -232,5 +239,7 @@ def read_controller(t: Table) -> PIDSpec:
     spec = PIDSpec(t.string("output"), t.string("sensor"), t.number("reference"),
                    t.number("period", positive=True), t.number("kp"), t.number("ki"),
                    t.number("kd"))
+    if spec.period < 1e-9:
+        raise t.error("period", "is shorter than 1 ns", spec.period)
     t.done()
     return spec

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .bodies import FlexibleBody, RigidBody, read_body, read_material
-from .dynamics import (OutputSpec, PIDSpec, SolverSpec, read_controller, read_joint,
+from .dynamics import (MAX_SAMPLES, OutputSpec, PIDSpec, SolverSpec, read_controller, read_joint,
                        read_load, read_output, read_sensor, read_solver)
 from ..mbs.signals import Input
 from .toml_table import NAME, check_name, read_toml
@@ -117,3 +117,6 @@ def check_names(scene: Scene, root) -> None:
     if c is not None:
         need(c.output in scene.inputs, "controller.output", c.output, "input")
         need(c.sensor in sensors, "controller.sensor", c.sensor, "sensor")
+        if scene.output is not None and scene.output.end_time / c.period > MAX_SAMPLES:
+            raise root.error("controller.period", f"gives {scene.output.end_time / c.period:.3g} "
+                             f"samples over the run, more than {MAX_SAMPLES:.0e}", c.period)

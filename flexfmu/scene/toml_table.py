@@ -13,13 +13,36 @@ from ..errors import InputError
 _MISSING = object()
 
 
+MAX_SCENARIO_BYTES = 16 * 2**20      # a scenario is text of a few kB; FE data sits beside it
+
+
 def read_toml(path) -> "Table":
+    """The root table of a scenario file: UTF-8 text (a leading byte-order mark is allowed),
+    TOML; anything else is an error that says what the file is instead."""
     path = Path(path)
+    if path.is_dir():
+        raise InputError("is a folder, not a scenario file (.toml)", where=str(path))
+    if path.suffix.lower() != ".toml":
+        raise InputError(f"is not a scenario file: a .toml file is expected (FE files such as "
+                         f"{path.suffix or 'this'} go in a scenario's [bodies.<name>.fe])",
+                         where=str(path))
     try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
+        raw = path.read_bytes()
     except FileNotFoundError:
         raise InputError("scenario file not found", where=str(path)) from None
+    except OSError as exc:
+        raise InputError(f"cannot read the scenario file ({exc.strerror})", where=str(path)) from None
+    if len(raw) > MAX_SCENARIO_BYTES:
+        raise InputError(f"is {len(raw)} bytes, more than a scenario file holds", where=str(path))
+    if raw[:2] in (b"\xff\xfe", b"\xfe\xff"):
+        raise InputError("is UTF-16 text: save it as UTF-8", where=str(path))
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"is not UTF-8 text (byte {exc.start}): save it as UTF-8",
+                         where=str(path)) from None
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"not valid TOML ({exc})", where=str(path)) from None
     return Table(data, str(path), "")
