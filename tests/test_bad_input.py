@@ -187,3 +187,22 @@ def test_modes_csv_into_a_folder_and_plot_without_sensors(tmp_path, capsys):
     bare.write_text(text[:text.index("[[sensors]]")] + text[text.index("[solver]"):])
     assert main(["run", str(bare), "--out", str(tmp_path / "out"), "--plot"]) == 0
     assert "no figures: the scene has no sensors" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("scene, edit, message", [
+    ("pendulum_free.toml", ("damping = { beta = 1e-3 }", 'damping = { ratio = "a" }'),
+     "bodies.pendulum.modes.damping.ratio = 'a'"),
+    ("pendulum_free.toml", ("damping = { beta = 1e-3 }", "damping = { ratio = [0.1, 0.2] }"),
+     "bodies.pendulum.modes.damping.ratio = (0.1, 0.2): 2 damping ratios for 10 modes"),
+    ("pendulum_free.toml", ('interface = ["start", "end"]', 'interface = "start"'),
+     "bodies.pendulum.modes.interface = 'start': must be a list"),
+    ("beam_static.toml", ('dofs = ["ux", "uy", "uz", "rx"]', 'dofs = "ux"'),
+     "bodies.beam.supports[0].dofs = 'ux': must be a list of DOF names"),
+], ids=["ratio a string", "ratio per mode miscounted", "interface a string", "dofs a string"])
+def test_wrong_types_in_bodies_name_the_key(tmp_path, capsys, scene, edit, message):
+    from conftest import scenario_variant
+    from flexfmu.cli import main
+    path = scenario_variant(tmp_path, scene, edit)
+    assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert message in err and str(path) in err and len(err.strip().splitlines()) == 1, err

@@ -31,8 +31,9 @@ class Damping:
         """Modal damping matrix (m, m) [1/s]: beta diag(omega^2) or diag(2 zeta omega)."""
         if self.ratio:
             if len(self.ratio) not in (1, omega2.size):
-                raise InputError(f"{len(self.ratio)} damping ratios for {omega2.size} modes",
-                                 field="ratio", value=self.ratio)
+                raise InputError(f"{len(self.ratio)} damping ratios for {omega2.size} modes: give "
+                                 "one for all or one per mode", field="damping.ratio",
+                                 value=self.ratio)
             zeta = np.broadcast_to(np.asarray(self.ratio), omega2.shape)
             return np.diag(2.0 * zeta * np.sqrt(np.maximum(omega2, 0.0)))
         return np.diag(self.beta * omega2)

@@ -163,6 +163,8 @@ def apply_supports(tables: list[Table], model: FEModel) -> FEModel:
     for s in tables:
         nodes = select_nodes(s, model)
         dofs = s.raw("dofs", ["all"])
+        if not (isinstance(dofs, list) and dofs and all(isinstance(x, str) for x in dofs)):
+            raise s.error("dofs", 'must be a list of DOF names, e.g. ["ux", "uy"] or ["all"]', dofs)
         with located(s, "dofs"):
             model = fix(model, nodes, dofs)
         s.done()
@@ -173,7 +175,11 @@ def read_reduction(t: Table | None, model: FEModel) -> Reduction:
     if t is None:
         return Reduction()
     interface = []
-    for i, entry in enumerate(t.raw("interface", [])):
+    entries = t.raw("interface", [])
+    if not isinstance(entries, list):
+        raise t.error("interface", "must be a list of node set names or points [x, y, z]",
+                      entries)
+    for i, entry in enumerate(entries):
         interface.extend(_nodes_of(t, f"interface[{i}]", entry, model))
     frame = None
     if "frame" in t:
@@ -184,8 +190,13 @@ def read_reduction(t: Table | None, model: FEModel) -> Reduction:
     damping = Damping()
     if "damping" in t:
         d = t.table("damping")
+        ratio = d.raw("ratio", ())
+        if isinstance(ratio, (int, float)) and not isinstance(ratio, bool):
+            ratio = (d.number("ratio"),)
+        elif ratio != ():
+            ratio = tuple(d.numbers("ratio"))
         with located(d):
-            damping = Damping(beta=d.number("beta", 0.0, minimum=0.0), ratio=d.raw("ratio", ()))
+            damping = Damping(beta=d.number("beta", 0.0, minimum=0.0), ratio=ratio)
         d.done()
     count = t.integer("count", 10 if "max_frequency_hz" not in t else None, minimum=1)
     reduction = Reduction(interface=tuple(dict.fromkeys(interface)), n_modes=count,

@@ -116,8 +116,15 @@ class _Builder:
         self.scene = scene
         self.reduced = {}
         for spec in scene.flexible_bodies:
-            body = reduced.get(spec.name) if spec.model is None else \
-                reduce_cached(_check_supports(scene, spec), spec.reduction, cache_dir=cache_dir)
+            try:
+                body = reduced.get(spec.name) if spec.model is None else \
+                    reduce_cached(_check_supports(scene, spec), spec.reduction, cache_dir=cache_dir)
+            except InputError as exc:
+                if exc.where:
+                    raise
+                raise InputError(exc.reason, where=scene.file,
+                                 field=f"bodies.{spec.name}.modes.{exc.field}".rstrip("."),
+                                 value=exc.value) from None
             if body is None:
                 raise InputError("no reduced body given for this flexible body",
                                  where=scene.file, field=f"bodies.{spec.name}", value=None)
