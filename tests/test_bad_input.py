@@ -196,9 +196,9 @@ def test_modes_csv_into_a_folder_and_plot_without_sensors(tmp_path, capsys):
      "bodies.pendulum.modes.damping.ratio = (0.1, 0.2): 2 damping ratios for 10 modes"),
     ("pendulum_free.toml", ('interface = ["start", "end"]', 'interface = "start"'),
      "bodies.pendulum.modes.interface = 'start': must be a list"),
-    ("beam_static.toml", ('dofs = ["ux", "uy", "uz", "rx"]', 'dofs = "ux"'),
-     "bodies.beam.supports[0].dofs = 'ux': must be a list of DOF names"),
-], ids=["ratio a string", "ratio per mode miscounted", "interface a string", "dofs a string"])
+    ("beam_static.toml", ('dofs = ["ux", "uy", "uz", "rx"]', "dofs = 3"),
+     "bodies.beam.supports[0].dofs = 3: must be DOF names"),
+], ids=["ratio a string", "ratio per mode miscounted", "interface a string", "dofs a number"])
 def test_wrong_types_in_bodies_name_the_key(tmp_path, capsys, scene, edit, message):
     from conftest import scenario_variant
     from flexfmu.cli import main

@@ -163,8 +163,9 @@ def apply_supports(tables: list[Table], model: FEModel) -> FEModel:
     for s in tables:
         nodes = select_nodes(s, model)
         dofs = s.raw("dofs", ["all"])
+        dofs = [dofs] if isinstance(dofs, str) else dofs        # one name or group: "all"
         if not (isinstance(dofs, list) and dofs and all(isinstance(x, str) for x in dofs)):
-            raise s.error("dofs", 'must be a list of DOF names, e.g. ["ux", "uy"] or ["all"]', dofs)
+            raise s.error("dofs", 'must be DOF names, e.g. ["ux", "uy"], or "all"', dofs)
         with located(s, "dofs"):
             model = fix(model, nodes, dofs)
         s.done()
