@@ -216,3 +216,26 @@ def test_truncated_binary_files_are_one_line_errors(tmp_path, name, nodes, messa
     assert proc.returncode == 2, proc.stderr
     assert message in proc.stderr and str(cut if named == "cut" else full) in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
+
+
+def test_export_problems_are_named_with_their_own_file(steel, tmp_path):
+    """A 1e308 entry in K (which used to end in a LinAlgError) and an asymmetric M (which
+    used to be reported against the stiffness file) name the file and matrix at fault."""
+    plate = fix(rectangular_plate([0, 0, 0], [1, 1], [2, 2], 0.01, steel), [0])
+    k, m, mapping, nodes = write_exports(plate, tmp_path, "mm")
+    good_k = k.read_text()
+    lines = good_k.splitlines()
+    lines[-1] = " ".join(lines[-1].split()[:2] + ["1e308"])
+    k.write_text("\n".join(lines) + "\n")
+    with pytest.raises(InputError, match=r"stiff.mtx: stiffness = None: holds an entry of magnitude 1e\+308"):
+        read_matrix_market(k, m, mapping, nodes)
+    k.write_text(good_k)
+    text = m.read_text().replace("symmetric", "general")
+    m.write_text(text.rstrip("\n") + "\n1 2 5.0\n")
+    lines = m.read_text().splitlines()
+    header = next(i for i, l in enumerate(lines) if not l.startswith("%"))
+    rows, cols, nnz = lines[header].split()
+    lines[header] = f"{rows} {cols} {int(nnz) + 1}"
+    m.write_text("\n".join(lines) + "\n")
+    with pytest.raises(InputError, match=r"mass.mtx: mass = None: is not symmetric"):
+        read_matrix_market(k, m, mapping, nodes)

@@ -122,6 +122,24 @@ def _read_mm(path):
     return A
 
 
+LARGEST_ENTRY = 1e150    # beyond it a product of two entries overflows double precision
+
+
+def _check_entries(A, label: str, path) -> None:
+    """Finite entries of a plausible size and a symmetric matrix, named with its own file."""
+    values = A.data
+    if not np.all(np.isfinite(values)):
+        raise InputError("holds non-finite entries", where=str(path), field=label, value=None)
+    if values.size and np.abs(values).max() > LARGEST_ENTRY:
+        raise InputError(f"holds an entry of magnitude {np.abs(values).max():.3g}, beyond "
+                         f"{LARGEST_ENTRY:g} (products of such entries overflow)",
+                         where=str(path), field=label, value=None)
+    asym = abs(A - A.T).max() if A.nnz else 0.0
+    if asym > 1e-9 * max(abs(A).max(), 1e-300):
+        raise InputError(f"is not symmetric (largest |A - A^T| = {asym:.3g})", where=str(path),
+                         field=label, value=None)
+
+
 def _from_exports(read, stiffness, mass, mapping, nodes, name) -> FEModel:
     K, M = read(stiffness), read(mass)
     dof_nodes, dof_comps = read_mapping(mapping)
@@ -130,6 +148,7 @@ def _from_exports(read, stiffness, mass, mapping, nodes, name) -> FEModel:
             raise InputError(f"{label} matrix is {A.shape[0]}x{A.shape[1]} but the mapping "
                              f"lists {dof_nodes.size} equations", where=str(path),
                              field=label, value=A.shape)
+        _check_entries(A, label, path)
     node_ids, coords = read_nlist(nodes)
     return model_from_matrices(K, M, dof_nodes, dof_comps, node_ids, coords,
                                source=str(stiffness), name=name)
