@@ -18,16 +18,10 @@ def versions() -> dict:
     return out
 
 
-def _shortcuts(plant) -> str:
-    if not plant.shortcuts:
-        return ""
-    items = "".join(f"<li>{html.escape(s)}</li>" for s in plant.shortcuts)
-    return f"<p>Simplified exactly before integration:</p><ul>{items}</ul>\n"
-
-
-def _notes(notes) -> str:
-    items = "".join(f"<li>{html.escape(s)}</li>" for s in notes)
-    return f"<p>How this FMU runs the plant:</p><ul>{items}</ul>\n" if items else ""
+def _listed(title: str, lines) -> str:
+    """A titled list of sentences, or nothing when there are none."""
+    items = "".join(f"<li>{html.escape(s)}</li>" for s in lines)
+    return f"<p>{title}</p><ul>{items}</ul>\n" if items else ""
 
 
 def _running(runtime: str, v: dict, ident: str) -> str:
@@ -82,6 +76,8 @@ def write_documentation(folder: Path, scene, plant, spec: dict, ident: str, *,
     variables = [(v["name"], group, v.get("unit") or "-", v.get("start", ""), v["description"])
                  for group in ("inputs", "outputs", "parameters") for v in spec[group]]
     v = versions()
+    how = _listed("How this FMU runs the plant:", notes) + \
+        _listed("Simplified exactly before integration:", plant.shortcuts)
     page = f"""<!DOCTYPE html>
 <html><head><meta charset="utf-8"><title>{e(ident)}: flexfmu plant</title></head><body>
 <h1>{e(ident)}</h1>
@@ -90,7 +86,7 @@ def write_documentation(folder: Path, scene, plant, spec: dict, ident: str, *,
 orthonormalised Craig-Bampton modes in the floating frame of reference, joints as
 constraints with Lagrange multipliers, integrated by generalized-alpha (index 3) inside each
 communication step. Gravity {e(str(list(scene.gravity)))} m/s<sup>2</sup>.</p>
-{_notes(notes)}{_shortcuts(plant)}<h2>Bodies</h2>
+{how}<h2>Bodies</h2>
 <table border="1"><tr><th>body</th><th>kind</th><th>natural frequencies of the body on its own, retained modes [Hz]</th>
 <th>modal damping ratios</th><th>mass [kg]</th></tr>{rows(bodies)}</table>
 <h2>Variables</h2>

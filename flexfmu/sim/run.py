@@ -108,38 +108,38 @@ def _run_python(scene: Scene, plant: Plant, times, control, record, bar) -> Resu
     pid = None if ctrl is None else DiscretePID(ctrl.kp, ctrl.ki, ctrl.kd, ctrl.period,
                                                 ctrl.reference)
     watch = DeformationWatch(plant.system)
-    values = {name: [] for name in plant.sensors}
-    recorded_t = []
-    drift = [0.0]
+    rows = []              # (t, sensor values): one append per row, so a Ctrl-C between
+    drift = [0.0]          # two statements leaves whole rows only
 
     def result():
-        return Result(scene.name, np.array(recorded_t), {k: np.array(v) for k, v in values.items()},
+        table = np.array([values for _, values in rows]).reshape(len(rows), len(plant.sensors))
+        return Result(scene.name, np.array([t for t, _ in rows]),
+                      {name: table[:, k].copy() for k, name in enumerate(plant.sensors)},
                       tuple(plant.removed_constraints), max(drift))
 
-    for t, controls, records in zip(times, control, record):
-        try:
+    t = times[0]
+    try:
+        for t, controls, records in zip(times, control, record):
             integ.advance_to(t)
-        except SolverError as exc:
-            raise SimulationFailed(f"{scene.file}: {exc}", result()) from None
-        except KeyboardInterrupt:
-            raise SimulationInterrupted(f"{scene.file}: interrupted before t = {t:.6g} s",
-                                        result()) from None
-        s = integ.state
-        # one sample per instant: the controller's sensor, the outputs and the constraint
-        # check share its marker states; input sensors see the controller's new value,
-        # since the sample holds the live input dictionary
-        sample = plant.sample(s.q, integ.system.full_velocities(s.q, s.w), integ.inputs, t)
-        if controls:
-            integ.inputs[ctrl.output] = pid.update(plant.sensors[ctrl.sensor](sample))
-        if records:
-            watch.check(t, s.q)
-            if plant.system.n_constraints:
-                phi, _ = plant.system.constraints(s.q, sample.states, t, integ.inputs)
-                drift.append(float(np.abs(phi).max()) if phi.size else 0.0)
-            for name, fn in plant.sensors.items():
-                values[name].append(fn(sample))
-            recorded_t.append(t)
-            bar.update(float(t) - bar.n)
+            s = integ.state
+            # one sample per instant: the controller's sensor, the outputs and the constraint
+            # check share its marker states; input sensors see the controller's new value,
+            # since the sample holds the live input dictionary
+            sample = plant.sample(s.q, integ.system.full_velocities(s.q, s.w), integ.inputs, t)
+            if controls:
+                integ.inputs[ctrl.output] = pid.update(plant.sensors[ctrl.sensor](sample))
+            if records:
+                watch.check(t, s.q)
+                if plant.system.n_constraints:
+                    phi, _ = plant.system.constraints(s.q, sample.states, t, integ.inputs)
+                    drift.append(float(np.abs(phi).max()) if phi.size else 0.0)
+                rows.append((t, [fn(sample) for fn in plant.sensors.values()]))
+                bar.update(float(t) - bar.n)
+    except SolverError as exc:
+        raise SimulationFailed(f"{scene.file}: {exc}", result()) from None
+    except KeyboardInterrupt:
+        raise SimulationInterrupted(f"{scene.file}: interrupted at t = {t:.6g} s",
+                                    result()) from None
     return result()
 
 
@@ -154,26 +154,27 @@ def _run_native(scene: Scene, plant: Plant, times, control, record, bar) -> Resu
     instance.set_solver(s.step, s.rho_inf, s.newton_tol, s.tolerance, s.reuse_jacobian)
     flags = np.where(control, EVENT_CONTROL, 0) | np.where(record, EVENT_RECORD, 0)
     watch = DeformationWatch(plant.system)
-    rows, residuals, recorded_t = [], [0.0], []
+    chunks = []           # (times, sensor rows, residuals): one append per kernel call
     failure, interrupted = None, False
     try:
         for start in range(0, times.size, CHUNK):
             part = slice(start, start + CHUNK)
             values, drift, modal, failure = instance.run_events(times[part], flags[part])
             done = times[part][record[part]][:len(values)]
-            rows.append(values)
-            residuals.extend(drift)
-            recorded_t.extend(done)
+            chunks.append((done, values, drift))
             watch.check_rows(done, modal)
             if failure:
                 break
             bar.update(float(times[part][-1]) - bar.n)
     except KeyboardInterrupt:                 # between two kernel calls: the rows so far
         interrupted = True
-    table = np.concatenate(rows) if rows else np.zeros((0, len(plant.sensors)))
-    result = Result(scene.name, np.array(recorded_t),
+    recorded_t = np.concatenate([c[0] for c in chunks]) if chunks else np.zeros(0)
+    table = np.concatenate([c[1] for c in chunks]) if chunks else \
+        np.zeros((0, len(plant.sensors)))
+    residual = max([0.0] + [float(d.max()) for _, _, d in chunks if d.size])
+    result = Result(scene.name, recorded_t,
                     {name: table[:, k].copy() for k, name in enumerate(plant.sensors)},
-                    tuple(plant.removed_constraints), max(residuals))
+                    tuple(plant.removed_constraints), residual)
     if interrupted:
         raise SimulationInterrupted(f"{scene.file}: interrupted at t = {instance.t:.6g} s",
                                     result)

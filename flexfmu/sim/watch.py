@@ -20,8 +20,9 @@ class DeformationWatch:
     its size (the diagonal of its node bounding box) and warns once per body."""
 
     def __init__(self, system: System, limit: float = LINEAR_RANGE):
-        self.all_bodies = system.bodies
         self.bodies = [(b, body) for b, body in enumerate(system.bodies) if body.n_modes]
+        # where each body's modes start among all bodies' modes, as the kernel records them
+        self.mode_offsets = np.cumsum([0] + [body.n_modes for body in system.bodies])
         self.size = {b: float(np.linalg.norm(np.ptp(body.reduced.coords, axis=0)))
                      for b, body in self.bodies}
         # max over nodes of |phi_k|: sum_k |a_k| bound_k bounds the deflection cheaply
@@ -33,11 +34,10 @@ class DeformationWatch:
     def check_rows(self, times: np.ndarray, modal: np.ndarray) -> None:
         """:meth:`check` for rows of modal coordinates (k, total modes, body by body), as
         the native kernel records them: the cheap bound on all rows at once."""
-        offsets = np.cumsum([0] + [body.n_modes for body in self.all_bodies])
         for b, body in self.bodies:
             if b in self.warned:
                 continue
-            a = modal[:, offsets[b]:offsets[b + 1]]
+            a = modal[:, self.mode_offsets[b]:self.mode_offsets[b + 1]]
             for k in np.flatnonzero(np.abs(a) @ self.bound[b] > self.limit * self.size[b]):
                 self._check_body(float(times[k]), b, body, a[k])
                 if b in self.warned:

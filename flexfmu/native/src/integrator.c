@@ -150,6 +150,21 @@ static fx_status factorize(fx_instance *in, const double *M, const double *J, do
     return FX_OK;
 }
 
+/* The step's kinematics from the increment dq: the pseudo-acceleration a_{n+1}, w_{n+1},
+ * w_dot_{n+1} and h dq (GeneralizedAlpha._attempt, kinematics). */
+static void kinematics(const fx_instance *in, double h, const double *dq, const double *acc_part,
+                       double *acc, double *w, double *w_dot, double *dqh)
+{
+    const fx_state *s = &in->state;
+    double am = in->am, af = in->af, gamma = in->gamma, beta = in->beta;
+    for (int i = 0; i < in->plant->n; ++i) {
+        acc[i] = (dq[i] - acc_part[i]) / (h * beta);
+        w[i] = s->w[i] + h * (1 - gamma) * s->acc[i] + h * gamma * acc[i];
+        w_dot[i] = ((1 - am) * acc[i] + am * s->acc[i] - af * s->w_dot[i]) / (1 - af);
+        dqh[i] = h * dq[i];
+    }
+}
+
 /* GeneralizedAlpha._attempt: one step of size h from the state into in->trial; *err is
  * the error estimate relative to the tolerance (0 without one). */
 static fx_status attempt(fx_instance *in, double h, double *err)
@@ -158,7 +173,7 @@ static fx_status attempt(fx_instance *in, double h, double *err)
     int n = p->n, nc = p->n_active;
     const fx_state *s = &in->state;
     fx_state *tr = &in->trial;
-    double am = in->am, af = in->af, gamma = in->gamma, beta = in->beta;
+    double am = in->am, af = in->af, beta = in->beta;
     double t1 = s->t + h, bprime = (1 - am) / (h * h * beta * (1 - af));
     double *dq = in->dq, *acc_part = in->acc_part, *rhs = in->rhs, *dqh = in->dqh;
     double *acc = tr->acc, *w = tr->w, *w_dot = tr->w_dot, *lam = tr->lam;
@@ -177,12 +192,7 @@ static fx_status attempt(fx_instance *in, double h, double *err)
     if (!in->keep_factors) in->factors_valid = 0;
     in->eval_valid = 0;
     for (int it = 0; it < p->max_iterations; ++it) {
-        for (int i = 0; i < n; ++i) {
-            acc[i] = (dq[i] - acc_part[i]) / (h * beta);
-            w[i] = s->w[i] + h * (1 - gamma) * s->acc[i] + h * gamma * acc[i];
-            w_dot[i] = ((1 - am) * acc[i] + am * s->acc[i] - af * s->w_dot[i]) / (1 - af);
-            dqh[i] = h * dq[i];
-        }
+        kinematics(in, h, dq, acc_part, acc, w, w_dot, dqh);
         fx_retract(p, s->q, dqh, tr->q_eval);
         fx_marker_states(in, tr->q_eval, 1);
         fx_mass_and_forces(in, tr->q_eval, w, t1, in->inputs, M, in->f);
@@ -238,14 +248,9 @@ static fx_status attempt(fx_instance *in, double h, double *err)
                        "(step %.3g s)",
                        t1, p->max_iterations, h);
     }
+    kinematics(in, h, dq, acc_part, acc, w, w_dot, dqh);
     double check = 0;
-    for (int i = 0; i < n; ++i) {
-        acc[i] = (dq[i] - acc_part[i]) / (h * beta);
-        w[i] = s->w[i] + h * (1 - gamma) * s->acc[i] + h * gamma * acc[i];
-        w_dot[i] = ((1 - am) * acc[i] + am * s->acc[i] - af * s->w_dot[i]) / (1 - af);
-        dqh[i] = h * dq[i];
-        check += w[i] + w_dot[i];
-    }
+    for (int i = 0; i < n; ++i) check += w[i] + w_dot[i];
     for (int k = 0; k < nc; ++k) check += lam[k];
     if (!isfinite(check))
         return fx_fail(in, FX_ERROR_SOLVER, "t = %.6g s: the step produced non-finite values", t1);

@@ -181,7 +181,6 @@ void fx_load_forces(fx_instance *in, const double *w, double t, const double *in
 void fx_constraints(fx_instance *in, double t, const double *inputs, double *phi, double *J);
 void fx_constraint_time_derivatives(const fx_plant *p, double t, double *dtt);
 double fx_signal_value(const fx_plant *p, int k, double t, const double *inputs);
-double fx_signal_rate(const fx_plant *p, int k, double t);
 double fx_signal_curvature(const fx_plant *p, int k, double t);
 const double *fx_body_modes(const fx_plant *p, const double *q, int b);
 

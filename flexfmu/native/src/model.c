@@ -36,6 +36,25 @@ void fx_retract(const fx_plant *p, const double *q, const double *dq, double *ou
     }
 }
 
+/* The marker point in body axes: its point, plus Phi a on a node (linear FFRF). */
+static void marker_point(const fx_marker *mk, int m, const double *a, double *u)
+{
+    for (int i = 0; i < 3; ++i) {
+        u[i] = mk->point[i];
+        if (mk->on_node)
+            for (int l = 0; l < m; ++l) u[i] += mk->phi[i * m + l] * a[l];
+    }
+}
+
+/* r + A u, or A u on a grounded body (frame at the origin). */
+static void to_global(const fx_body *body, const double *qb, const double *u, double *out)
+{
+    const double *A = qb + 3;
+    for (int i = 0; i < 3; ++i)
+        out[i] = (body->grounded ? 0.0 : qb[i]) + A[i * 3] * u[0] + A[i * 3 + 1] * u[1] +
+                 A[i * 3 + 2] * u[2];
+}
+
 /* MarkerKinematics.position: the global position alone. */
 void fx_marker_position(const fx_plant *p, const double *q, int k, double *out)
 {
@@ -45,17 +64,10 @@ void fx_marker_position(const fx_plant *p, const double *q, int k, double *out)
         return;
     }
     const fx_body *body = &p->bodies[mk->body];
-    const double *qb = body_q(p, q, mk->body), *A = qb + 3, *a = qb + 12;
-    int m = body->n_modes;
+    const double *qb = body_q(p, q, mk->body);
     double u[3];
-    for (int i = 0; i < 3; ++i) {
-        u[i] = mk->point[i];
-        if (mk->on_node)
-            for (int l = 0; l < m; ++l) u[i] += mk->phi[i * m + l] * a[l];
-    }
-    for (int i = 0; i < 3; ++i)
-        out[i] = (body->grounded ? 0.0 : qb[i]) + A[i * 3] * u[0] + A[i * 3 + 1] * u[1] +
-                 A[i * 3 + 2] * u[2];
+    marker_point(mk, body->n_modes, qb + 12, u);
+    to_global(body, qb, u, out);
 }
 
 /* MarkerKinematics.state: position, axes and their Jacobians for the body's velocities. */
@@ -76,15 +88,12 @@ void fx_evaluate_marker(fx_instance *in, const double *q, int k)
     memset(s->Jp, 0, 3 * nb * sizeof(double));
     memset(s->Jr, 0, 3 * nb * sizeof(double));
     memset(s->Ju, 0, 9 * nb * sizeof(double));
-    for (int i = 0; i < 3; ++i) u[i] = mk->point[i];
+    marker_point(mk, m, a, u);
     memcpy(Cb, mk->frame, sizeof Cb);
     if (mk->on_node) {
         double rot[3] = {0, 0, 0}, S[9], SC[9];
         for (int i = 0; i < 3; ++i)
-            for (int l = 0; l < m; ++l) {
-                u[i] += mk->phi[i * m + l] * a[l];
-                rot[i] += mk->psi[i * m + l] * a[l];
-            }
+            for (int l = 0; l < m; ++l) rot[i] += mk->psi[i * m + l] * a[l];
         fx_skew(rot, S);
         fx_mat3_mul(S, mk->frame, SC);
         for (int e = 0; e < 9; ++e) Cb[e] += SC[e];
@@ -125,9 +134,7 @@ void fx_evaluate_marker(fx_instance *in, const double *q, int k)
                 for (int j = 0; j < 3; ++j) s->Ju[(c * 3 + i) * nb + 3 + j] = -AS[i * 3 + j];
         }
     }
-    for (int i = 0; i < 3; ++i)
-        s->p[i] = (body->grounded ? 0.0 : qb[i]) + A[i * 3] * u[0] + A[i * 3 + 1] * u[1] +
-                  A[i * 3 + 2] * u[2];
+    to_global(body, qb, u, s->p);
     fx_mat3_mul(A, Cb, s->C);
 }
 
@@ -169,22 +176,6 @@ double fx_signal_value(const fx_plant *p, int k, double t, const double *inputs)
         double slope = (values[lo + 1] - values[lo]) / (times[lo + 1] - times[lo]);
         return slope * (t - times[lo]) + values[lo];
     }
-    }
-    return 0.0;
-}
-
-double fx_signal_rate(const fx_plant *p, int k, double t)
-{
-    const fx_signal *s = &p->signals[k];
-    const double *d = s->data;
-    if (s->kind == FX_SINE) return d[0] * d[1] * cos(d[1] * t + d[2]);
-    if (s->kind == FX_TABLE) { /* right-sided slope; 0 beyond the ends */
-        const double *times = d, *values = d + s->count;
-        int kk = -1;
-        for (int i = 0; i < s->count; ++i)
-            if (times[i] <= t) kk = i;
-        if (kk < 0 || kk >= s->count - 1) return 0.0;
-        return (values[kk + 1] - values[kk]) / (times[kk + 1] - times[kk]);
     }
     return 0.0;
 }
