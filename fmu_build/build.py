@@ -18,6 +18,7 @@ import sys
 import tempfile
 import zipfile
 from pathlib import Path
+from xml.etree import ElementTree
 
 from pythonfmu import FmuBuilder
 
@@ -140,13 +141,18 @@ def _python(scene, scenario: Path, output: Path, ident: str, tmp: Path, notes: l
 
 def replace_binary(fmu: Path, binary: Path, ident: str) -> None:
     """Put our binary in place of pythonfmu's: pythonfmu 0.7's crashes on a second
-    instance in one process and does not load in hosts that are not Python."""
+    instance in one process and does not load in hosts that are not Python. Beside it,
+    resources/guid.txt: the GUID that fmi2Instantiate checks."""
     target = f"binaries/linux64/{ident}.so"
     rebuilt = fmu.with_suffix(".tmp")
     with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(rebuilt, "w", zipfile.ZIP_DEFLATED) as dst:
         for item in src.infolist():
             if item.filename.startswith("binaries/"):
                 continue                    # pythonfmu's binaries (other platforms too)
-            dst.writestr(item, src.read(item.filename))
+            data = src.read(item)
+            dst.writestr(item, data)
+            if item.filename == "modelDescription.xml":
+                guid = ElementTree.fromstring(data).get("guid")
+        dst.writestr("resources/guid.txt", guid + "\n")
         dst.write(binary, target)
     rebuilt.replace(fmu)

@@ -175,6 +175,34 @@ def test_sizes_are_checked_before_anything_is_allocated(tmp_path, capsys):
     path = scenario_variant(tmp_path, "pendulum_pid.toml", ("period = 1e-3", "period = 1e-12"))
     assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
     assert "controller.period = 1e-12: is shorter than 1 ns" in capsys.readouterr().err
+    path = scenario_variant(tmp_path, "pendulum_free.toml", ("elements = 20", "elements = 1000000"))
+    assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "bodies.pendulum.fe.elements = 1000000: the element matrices would hold 1.44e+08 " \
+        "entries" in err and "use fewer elements" in err
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("kernel", ["native", "python"])
+@pytest.mark.parametrize("edits", [
+    [("motor_torque = 0.0 ", "motor_torque = 1e12 ")],
+    [("step = 1e-3 ", "step = 10.0 "), ("end_time = 3.0", "end_time = 30.0"),
+     ("interval = 1e-3 ", "interval = 10.0 ")],
+], ids=["1e12 N m torque", "10 s step"])
+def test_a_diverging_run_ends_with_one_message(tmp_path, capsys, kernel, edits):
+    """A step the solver cannot take ends the run with the reason and the partial samples
+    kept, in both engines, and no floating-point warnings on the way."""
+    import warnings
+    from conftest import scenario_variant
+    from flexfmu.cli import main
+    path = scenario_variant(tmp_path, "pendulum_free.toml", *edits,
+                            ("rho_inf = 0.8", f'rho_inf = 0.8\nkernel = "{kernel}"'))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 1
+    err = capsys.readouterr().err
+    assert "non-finite" in err and "marked as partial" in err and len(err.splitlines()) == 2, err
+    assert [str(w.message) for w in caught] == []
 
 
 def test_modes_csv_into_a_folder_and_plot_without_sensors(tmp_path, capsys):

@@ -364,14 +364,62 @@ def test_the_fmu_compiled_from_its_own_sources_gives_the_same_numbers(unzipped, 
         assert rebuilt.stdout == reference.stdout
 
 
-def test_fmi_call_sequences_and_misuse_in_the_c_host(unzipped, tmp_path, compiler):
+@pytest.mark.parametrize("runtime", ["native", "python"])
+def test_fmi_call_sequences_and_misuse_in_the_c_host(runtime, request, tmp_path, compiler):
     """Several instances, a serialized state restored into a fresh instance and stepped
     without initialization (as fmusim's --initial-fmu-state-file does), rollback, the
-    status queries (fmi2Terminated answers false), misuse answered by fmi2Error, discarded
-    steps, reset and a start time of 5 s: each check prints ok."""
-    proc = run_host(fmi_host(compiler, tmp_path), "sequences", unzipped)
+    status queries (fmi2Terminated answers false), misuse answered by fmi2Error (doStep
+    before initialization, an output or a parameter set after initialization, newton_tol
+    = 0, a wrong GUID), discarded steps, reset and a start time of 5 s: each check prints
+    ok, in both runtimes."""
+    folder = request.getfixturevalue("unzipped" if runtime == "native" else "python_unzipped")
+    proc = run_host(fmi_host(compiler, tmp_path), "sequences", folder)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert proc.stdout.count("ok ") == 27
+    assert "Warning" not in proc.stderr               # no numpy warnings at the 1e14 N m step
+
+
+@pytest.mark.parametrize("runtime", ["native", "python"])
+def test_fmpy_starts_at_the_start_time(runtime, request):
+    """simulate_fmu(start_time=1) steps from 1 s: the free pendulum (nothing depends on
+    the time itself) gives the run from 0 s, shifted."""
+    folder = request.getfixturevalue("unzipped" if runtime == "native" else "python_unzipped")
+    runs = [simulate_fmu(folder, start_time=t0, stop_time=t0 + 0.05, step_size=1e-3,
+                         output_interval=1e-3, output=["tip_y"]) for t0 in (0.0, 1.0)]
+    assert np.allclose(runs[1]["time"], runs[0]["time"] + 1.0, atol=1e-12)
+    assert np.abs(runs[1]["tip_y"] - runs[0]["tip_y"]).max() < 1e-12   # steps of 1 + k h s
+    assert runs[0]["tip_y"][-1] < -1e-3                   # it does fall
+
+
+@pytest.mark.parametrize("runtime", ["native", "python"])
+def test_outputs_and_states_before_initialization_ends(runtime, request, capsys):
+    """The outputs read in initialization mode are the plant's initial ones (the tip at
+    x = 2 m); a state saved before initialization brings all of it back (outputs, time,
+    and the state machine: doStep is then refused until initialization is done again)."""
+    folder = request.getfixturevalue("unzipped" if runtime == "native" else "python_unzipped")
+    md = read_model_description(folder)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    s = FMU2Slave(guid=md.guid, unzipDirectory=folder,
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName="early")
+    s.instantiate()
+    early = s.getFMUstate()
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    assert s.getReal([vr["tip_x"], vr["tip_y"]]) == pytest.approx([2.0, 0.0], abs=1e-12)
+    s.exitInitializationMode()
+    steps(s, vr, 0.0, 20)
+    assert s.getReal([vr["tip_y"]])[0] < -1e-4
+    s.setFMUstate(early)
+    assert s.getReal([vr["tip_x"], vr["tip_y"]]) == pytest.approx([2.0, 0.0], abs=1e-12)
+    with pytest.raises(FMICallException):
+        s.doStep(0.02, 1e-3)
+    assert "fmi2DoStep is not allowed in the instantiated state" in capsys.readouterr().out
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    assert steps(s, vr, 0.0, 1)[0][0] == pytest.approx(2.0, abs=1e-5)
+    s.freeFMUstate(early)
+    close(s)
 
 
 def test_sanitized_fmu_and_host_run_clean(unzipped, tmp_path, compiler):

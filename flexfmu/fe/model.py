@@ -158,12 +158,23 @@ def validate_model(model: FEModel) -> None:
                              field=f"node set {name!r}", value=nodes.tolist()[:10])
 
 
+MAX_ENTRIES = 5 * 10**7    # element-matrix entries assembled: about 100 bytes each to build
+
+
 def assemble(coords: np.ndarray, groups, n_nodes: int):
     """Sparse global stiffness and mass of element groups, 6 DOFs per node.
 
     Each group gives its node ``connectivity`` (E, nn) and ``element_matrices(coords)``
-    (two stacks of shape (E, 6 nn, 6 nn)) in global axes.
+    (two stacks of shape (E, 6 nn, 6 nn)) in global axes. A mesh too big to assemble is
+    refused before anything is allocated.
     """
+    elements = sum(len(g.connectivity) for g in groups)
+    entries = sum(len(g.connectivity) * (6 * np.shape(g.connectivity)[1]) ** 2 for g in groups)
+    if entries > MAX_ENTRIES:
+        raise InputError(f"the element matrices would hold {entries:.3g} entries (about "
+                         f"{entries * 100 / 2**30:.0f} GiB to assemble), more than the "
+                         f"{MAX_ENTRIES:.0e} flexfmu assembles: use fewer elements",
+                         field="elements", value=elements)
     rows, cols, kv, mv = [], [], [], []
     for g in groups:
         ke, me = g.element_matrices(coords)

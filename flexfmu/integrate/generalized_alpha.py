@@ -81,6 +81,15 @@ def coefficients(rho_inf: float):
     return am, af, gamma, 0.25 * (gamma + 0.5) ** 2
 
 
+def check_settings(**settings: float) -> None:
+    """Raise InputError for a setting (step [s], rho_inf, newton_tol) out of its range."""
+    for name, value in settings.items():
+        if name == "rho_inf":
+            coefficients(value)
+        elif not (np.isfinite(value) and value > 0):
+            raise InputError("must be finite and > 0", field=name, value=value)
+
+
 class GeneralizedAlpha:
     """Generalized-alpha integrator of a :class:`System`, fixed or error-controlled step.
 
@@ -108,8 +117,7 @@ class GeneralizedAlpha:
                  step: float = 1e-3, rho_inf: float = 0.8, newton_tol: float = 1e-10,
                  max_iterations: int = 30, tolerance: float | None = None,
                  reuse_across_steps: bool = False, inputs: dict | None = None):
-        if not (np.isfinite(step) and step > 0):
-            raise InputError("must be finite and > 0", field="step", value=step)
+        check_settings(step=step, rho_inf=rho_inf, newton_tol=newton_tol)
         if tolerance is not None and not (np.isfinite(tolerance) and tolerance > 0):
             raise InputError("must be finite and > 0", field="tolerance", value=tolerance)
         self.system = system
@@ -140,6 +148,11 @@ class GeneralizedAlpha:
     def set_state(self, state: IntegratorState) -> None:
         self.state = state.copy()
 
+    # A diverging Newton iteration overflows on the way to the finiteness checks that end
+    # it with a SolverError: numpy's warnings about it would only bury that message.
+    _quiet = np.errstate(over="ignore", invalid="ignore", divide="ignore")
+
+    @_quiet
     def advance_to(self, t_end: float) -> None:
         """Step until t_end; the last step is shortened to land on it. Held inputs that
         changed since the last step shift the accelerations by the jump they cause."""
@@ -159,6 +172,7 @@ class GeneralizedAlpha:
             else:
                 self._controlled_step(remaining)
 
+    @_quiet
     def step(self, h: float | None = None) -> None:
         """One step of size h (default: the set step). Raises SolverError on failure."""
         self.state, _ = self._attempt(self.h if h is None else float(h))

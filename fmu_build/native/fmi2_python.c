@@ -72,7 +72,8 @@ static void drain_log(Component* c)
     Py_DECREF(queue);
 }
 
-/* log the pending Python exception and clear it */
+/* log the pending Python exception and clear it: an FmiCallError (misuse, already a
+   sentence naming the call) as it is, another error with the call and its type */
 static fmi2Status fail(Component* c, const char* where)
 {
     PyObject *type, *value, *tb;
@@ -82,7 +83,10 @@ static fmi2Status fail(Component* c, const char* where)
     const char* tname = type ? ((PyTypeObject*)type)->tp_name : "error";
     const char* t = text ? PyUnicode_AsUTF8(text) : "unknown error";
     char buffer[2048];
-    snprintf(buffer, sizeof buffer, "%s: %s: %s", where, tname, t ? t : "");
+    if (strcmp(tname, "FmiCallError") == 0)
+        snprintf(buffer, sizeof buffer, "%s", t ? t : "");
+    else
+        snprintf(buffer, sizeof buffer, "%s: %s: %s", where, tname, t ? t : "");
     if (PyErr_Occurred()) PyErr_Clear();
     Py_XDECREF(text); Py_XDECREF(type); Py_XDECREF(value); Py_XDECREF(tb);
     drain_log(c);
@@ -175,6 +179,7 @@ static char* resource_path(const char* location)
     if (strncmp(p, "file://", 7) == 0) p += 7;
     if (strncmp(p, "localhost/", 10) == 0) p += 9;
     char* out = malloc(strlen(p) + 1);
+    if (out == NULL) return NULL;
     char* o = out;
     for (; *p; ++p) {                                      /* percent-decoding */
         if (p[0] == '%' && p[1] && p[2]) {
@@ -212,18 +217,34 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2String resourceLocation, const fmi2CallbackFunctions* functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn)
 {
-    (void)guid;
     Component* comp = calloc(1, sizeof(Component));
+    if (comp == NULL) return NULL;
     if (functions) comp->cb = *functions;
     comp->name = strdup(instanceName ? instanceName : "instance");
     comp->visible = visible;
     comp->logging = loggingOn;
-    if (fmuType != fmi2CoSimulation || resourceLocation == NULL) {
-        emit(comp, fmi2Error, "logStatusError", "this FMU supports co-simulation and needs its resource location");
+    const char* refused = fmuType != fmi2CoSimulation ? "this FMU is for co-simulation only"
+                          : resourceLocation == NULL  ? "no resource location given"
+                                                      : NULL;
+    if (refused == NULL && (comp->name == NULL ||
+                            (comp->resources = resource_path(resourceLocation)) == NULL))
+        refused = "out of memory";
+    if (refused) {
+        emit(comp, fmi2Error, "logStatusError", refused);
         free(comp->name); free(comp);
         return NULL;
     }
-    comp->resources = resource_path(resourceLocation);
+    char* own_guid = read_line(comp->resources, "guid.txt");
+    if (own_guid == NULL || guid == NULL || strcmp(own_guid, guid) != 0) {
+        char text[512];
+        snprintf(text, sizeof text, own_guid ? "GUID %s does not match this FMU's %s"
+                                             : "GUID %s: no resources/guid.txt in %s",
+                 guid ? guid : "NULL", own_guid ? own_guid : comp->resources);
+        emit(comp, fmi2Error, "logStatusError", text);
+        free(own_guid); free(comp->name); free(comp->resources); free(comp);
+        return NULL;
+    }
+    free(own_guid);
     int started_here = 0;
     if (!Py_IsInitialized()) {                 /* a host that is not Python */
         PyConfig config;
@@ -349,8 +370,9 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
     PyObject* r = PyObject_CallMethod(comp->slave, "set_real", "OO", refs, values);
     Py_XDECREF(refs); Py_XDECREF(values);
     CALL(r, "fmi2SetReal");
+    int rejected = PyObject_IsTrue(r);           /* a non-finite input, logged as a warning */
     Py_DECREF(r);
-    LEAVE(fmi2OK);
+    LEAVE(rejected ? fmi2Warning : fmi2OK);
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[])

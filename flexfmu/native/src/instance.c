@@ -211,7 +211,7 @@ void fx_solver_settings(const fx_instance *in, double *step, double *rho_inf, do
 fx_status fx_set_start_time(fx_instance *in, double t0)
 {
     if (!isfinite(t0)) return fx_fail(in, FX_ERROR_ARGUMENT, "start time %g s is not finite", t0);
-    if (in->counters.steps || in->state.has_q_eval)
+    if (in->state.has_q_eval) /* a state that has stepped (a restored initial one has not) */
         return fx_fail(in, FX_ERROR_ARGUMENT,
                        "the start time can be set only before the first step");
     in->state.t = t0;
