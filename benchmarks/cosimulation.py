@@ -82,7 +82,8 @@ def first_step(unzipped: str) -> float:
 
 
 def c_host(unzipped: str, end: float, folder: Path) -> float:
-    """Wall time of tests/c_host/fmi_host.c closing the P3 loop, process start included."""
+    """Wall time of tests/c_host/fmi_host.c closing the P3 loop: fmi2Instantiate to
+    fmi2FreeInstance, as the host measures it (its start and its printing left out)."""
     compiler = shutil.which("cc") or shutil.which("gcc")
     host = folder / "fmi_host"
     subprocess.run([compiler, "-std=c99", "-O2", f"-I{Path(fmpy.__file__).parent / 'c-code'}",
@@ -90,7 +91,11 @@ def c_host(unzipped: str, end: float, folder: Path) -> float:
                     "-lm"], check=True)
     md = read_model_description(unzipped)
     command = [str(host), "pid", unzipped, md.coSimulation.modelIdentifier, md.guid, str(end)]
-    return best_of(lambda: subprocess.run(command, check=True, capture_output=True))
+    loops = []
+    for _ in range(REPEATS):
+        err = subprocess.run(command, check=True, capture_output=True, text=True).stderr
+        loops.append(float(err.split("loop ")[1].split()[0]))
+    return min(loops)
 
 
 def main(argv=None):
@@ -122,7 +127,7 @@ def main(argv=None):
                          "fmi2Instantiate to the end of the first step"))
             if runtime == "native":
                 rows.append(("fmu_native_c_host", c_host(unzipped, args.end, tmp),
-                             "PID in C; process start included"))
+                             "PID in C; instantiation to free, as the host times it"))
         if args.feedthrough:
             unzipped = extract(args.feedthrough, unzipdir=str(tmp / "feedthrough"))
             rows.append(("feedthrough_fmpy_floor", best_of(feedthrough_loop, unzipped, args.end),

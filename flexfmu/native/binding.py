@@ -76,7 +76,7 @@ def _prototyped(path: str) -> C.CDLL:
             ("fx_advance_to", I, [P, D]),
             ("fx_sensors", I, [P, _dp]),
             ("fx_constraint_residual", D, [P]),
-            ("fx_modal_coordinates", None, [P, _dp]),
+            ("fx_positions", None, [P, _dp]),
             ("fx_run_events", I, [P, _dp, _ip, S, _dp, _dp, _dp, C.POINTER(S)]),
             ("fx_state_size", S, [P]),
             ("fx_get_state", I, [P, _dp, S]),
@@ -164,20 +164,27 @@ class NativeInstance:
         return self.lib.fx_constraint_residual(self._handle)
 
     def run_events(self, times: np.ndarray, flags: np.ndarray):
-        """Sensor rows, residuals and modal coordinates at the recorded events, and the
-        failure message (None when every event was reached)."""
+        """Sensor rows, residuals and positions (rows of r, A, a per body, as
+        :meth:`positions`) at the recorded events, and the failure message (None when
+        every event was reached)."""
         times = np.ascontiguousarray(times, float)
         flags = np.ascontiguousarray(flags, np.int32)
         n_rec = int(np.count_nonzero(flags & EVENT_RECORD))
         values = np.zeros((max(n_rec, 1), len(self.plant.sensors)))
         residuals = np.zeros(max(n_rec, 1))
-        modal = np.zeros((max(n_rec, 1), max(self.plant.n_modes, 1)))
+        positions = np.zeros((max(n_rec, 1), self.plant.n_positions))
         rows = C.c_size_t(0)
         status = self.lib.fx_run_events(self._handle, times, flags, times.size, values,
-                                        residuals, modal, C.byref(rows))
+                                        residuals, positions, C.byref(rows))
         k = rows.value
         failure = self.lib.fx_message(self._handle).decode() if status else None
-        return values[:k], residuals[:k], modal[:k, :self.plant.n_modes], failure
+        return values[:k], residuals[:k], positions[:k], failure
+
+    def positions(self) -> np.ndarray:
+        """The positions now: per body r (3) [m], A (3 x 3, row by row), a (m)."""
+        out = np.zeros(self.plant.n_positions)
+        self.lib.fx_positions(self._handle, out)
+        return out
 
     def get_state(self) -> np.ndarray:
         out = np.zeros(self.lib.fx_state_size(self._handle))

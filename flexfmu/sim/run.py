@@ -15,6 +15,7 @@ from ..integrate.partitioned import PartitionedODE
 from ..native.binding import EVENT_CONTROL, EVENT_RECORD
 from ..scene import Scene
 from .compile import choose_method
+from .motion import Motion
 from .pid import DiscretePID
 from .plant import Plant, build_plant
 from .watch import DeformationWatch
@@ -23,13 +24,15 @@ from .watch import DeformationWatch
 @dataclass(frozen=True)
 class Result:
     """Sensor histories: ``t`` (k,) [s] and ``values`` name -> (k,); the constraint
-    equations removed as redundant, and the largest constraint residual at the samples."""
+    equations removed as redundant, the largest constraint residual at the samples, and
+    (when asked for) the bodies' positions at the samples, a :class:`Motion`."""
 
     name: str
     t: np.ndarray
     values: dict
     removed_constraints: tuple = ()
     max_constraint_residual: float = 0.0
+    motion: Motion | None = None
 
 
 class SimulationFailed(SolverError):
@@ -77,9 +80,11 @@ def events(scene: Scene):
     return times, control, record
 
 
-def simulate(scene: Scene, *, plant: Plant | None = None, progress: bool = False) -> Result:
+def simulate(scene: Scene, *, plant: Plant | None = None, progress: bool = False,
+             motion: bool = False) -> Result:
     """Run ``scene`` from its initial state to ``[output].end_time``, in the native kernel
-    when the plant has one (``Plant.kernel``), else in Python."""
+    when the plant has one (``Plant.kernel``), else in Python; ``motion``: also record the
+    bodies' positions at the samples (``Result.motion``)."""
     if scene.output is None:
         raise InputError("the scene has no [output] table (end_time, interval)", where=scene.file,
                          field="output", value=None)
@@ -90,7 +95,7 @@ def simulate(scene: Scene, *, plant: Plant | None = None, progress: bool = False
                bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s [{elapsed}<{remaining}]")
     try:
         run = _run_native if runs_native(plant, scene.solver) else _run_python
-        return run(scene, plant, times, control, record, bar)
+        return run(scene, plant, times, control, record, bar, motion)
     finally:
         bar.close()
 
@@ -102,20 +107,23 @@ def runs_native(plant: Plant, solver) -> bool:
         choose_method(solver.method, plant.system) == "generalized_alpha"
 
 
-def _run_python(scene: Scene, plant: Plant, times, control, record, bar) -> Result:
+def _run_python(scene: Scene, plant: Plant, times, control, record, bar, motion) -> Result:
     integ = make_integrator(plant, scene.solver)
     ctrl = scene.controller
     pid = None if ctrl is None else DiscretePID(ctrl.kp, ctrl.ki, ctrl.kd, ctrl.period,
                                                 ctrl.reference)
     watch = DeformationWatch(plant.system)
-    rows = []              # (t, sensor values): one append per row, so a Ctrl-C between
-    drift = [0.0]          # two statements leaves whole rows only
+    rows = []              # (t, sensor values, positions or None): one append per row, so
+    drift = [0.0]          # a Ctrl-C between two statements leaves whole rows only
 
     def result():
-        table = np.array([values for _, values in rows]).reshape(len(rows), len(plant.sensors))
-        return Result(scene.name, np.array([t for t, _ in rows]),
+        table = np.array([values for _, values, _ in rows]).reshape(len(rows), len(plant.sensors))
+        t = np.array([t for t, _, _ in rows])
+        positions = Motion.from_configurations(t, [q for _, _, q in rows], plant.system) \
+            if motion else None
+        return Result(scene.name, t,
                       {name: table[:, k].copy() for k, name in enumerate(plant.sensors)},
-                      tuple(plant.removed_constraints), max(drift))
+                      tuple(plant.removed_constraints), max(drift), positions)
 
     t = times[0]
     try:
@@ -133,7 +141,8 @@ def _run_python(scene: Scene, plant: Plant, times, control, record, bar) -> Resu
                 if plant.system.n_constraints:
                     phi, _ = plant.system.constraints(s.q, sample.states, t, integ.inputs)
                     drift.append(float(np.abs(phi).max()) if phi.size else 0.0)
-                rows.append((t, [fn(sample) for fn in plant.sensors.values()]))
+                rows.append((t, [fn(sample) for fn in plant.sensors.values()],
+                             s.q.copy() if motion else None))
                 bar.update(float(t) - bar.n)
     except SolverError as exc:
         raise SimulationFailed(f"{scene.file}: {exc}", result()) from None
@@ -146,23 +155,24 @@ def _run_python(scene: Scene, plant: Plant, times, control, record, bar) -> Resu
 CHUNK = 2000        # events per kernel call: the progress bar and Ctrl-C act between calls
 
 
-def _run_native(scene: Scene, plant: Plant, times, control, record, bar) -> Result:
+def _run_native(scene: Scene, plant: Plant, times, control, record, bar, motion) -> Result:
     """The same run in the native kernel: it steps, samples and closes the PID loop;
-    Python checks the deformation range on the recorded modal coordinates."""
+    Python checks the deformation range on the recorded positions."""
     instance = plant.kernel.instance()
     s = scene.solver
     instance.set_solver(s.step, s.rho_inf, s.newton_tol, s.tolerance, s.reuse_jacobian)
     flags = np.where(control, EVENT_CONTROL, 0) | np.where(record, EVENT_RECORD, 0)
     watch = DeformationWatch(plant.system)
-    chunks = []           # (times, sensor rows, residuals): one append per kernel call
-    failure, interrupted = None, False
+    chunks = []           # (times, sensor rows, residuals, Motion or None): one append
+    failure, interrupted = None, False              # per kernel call
     try:
         for start in range(0, times.size, CHUNK):
             part = slice(start, start + CHUNK)
-            values, drift, modal, failure = instance.run_events(times[part], flags[part])
+            values, drift, positions, failure = instance.run_events(times[part], flags[part])
             done = times[part][record[part]][:len(values)]
-            chunks.append((done, values, drift))
-            watch.check_rows(done, modal)
+            moved = Motion.from_rows(plant.system, done, positions)
+            chunks.append((done, values, drift, moved if motion else None))
+            watch.check_motion(moved)
             if failure:
                 break
             bar.update(float(times[part][-1]) - bar.n)
@@ -171,10 +181,11 @@ def _run_native(scene: Scene, plant: Plant, times, control, record, bar) -> Resu
     recorded_t = np.concatenate([c[0] for c in chunks]) if chunks else np.zeros(0)
     table = np.concatenate([c[1] for c in chunks]) if chunks else \
         np.zeros((0, len(plant.sensors)))
-    residual = max([0.0] + [float(d.max()) for _, _, d in chunks if d.size])
+    residual = max([0.0] + [float(d.max()) for _, _, d, _ in chunks if d.size])
+    positions = Motion.joined([c[3] for c in chunks], plant.system) if motion else None
     result = Result(scene.name, recorded_t,
                     {name: table[:, k].copy() for k, name in enumerate(plant.sensors)},
-                    tuple(plant.removed_constraints), residual)
+                    tuple(plant.removed_constraints), residual, positions)
     if interrupted:
         raise SimulationInterrupted(f"{scene.file}: interrupted at t = {instance.t:.6g} s",
                                     result)

@@ -21,8 +21,6 @@ class DeformationWatch:
 
     def __init__(self, system: System, limit: float = LINEAR_RANGE):
         self.bodies = [(b, body) for b, body in enumerate(system.bodies) if body.n_modes]
-        # where each body's modes start among all bodies' modes, as the kernel records them
-        self.mode_offsets = np.cumsum([0] + [body.n_modes for body in system.bodies])
         self.size = {b: float(np.linalg.norm(np.ptp(body.reduced.coords, axis=0)))
                      for b, body in self.bodies}
         # max over nodes of |phi_k|: sum_k |a_k| bound_k bounds the deflection cheaply
@@ -31,15 +29,15 @@ class DeformationWatch:
         self.limit = limit
         self.warned: set[int] = set()
 
-    def check_rows(self, times: np.ndarray, modal: np.ndarray) -> None:
-        """:meth:`check` for rows of modal coordinates (k, total modes, body by body), as
-        the native kernel records them: the cheap bound on all rows at once."""
+    def check_motion(self, motion) -> None:
+        """:meth:`check` at every instant of a :class:`~flexfmu.sim.motion.Motion`: the
+        cheap bound on all of them at once."""
         for b, body in self.bodies:
             if b in self.warned:
                 continue
-            a = modal[:, self.mode_offsets[b]:self.mode_offsets[b + 1]]
+            a = motion.a[b]
             for k in np.flatnonzero(np.abs(a) @ self.bound[b] > self.limit * self.size[b]):
-                self._check_body(float(times[k]), b, body, a[k])
+                self._check_body(float(motion.t[k]), b, body, a[k])
                 if b in self.warned:
                     break
 

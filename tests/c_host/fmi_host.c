@@ -1,17 +1,21 @@
 /* A host that is not Python: loads an FMU's binary with dlopen and drives it through FMI 2.0.
  *
  *   fmi_host pid DIR IDENTIFIER GUID END     close the P3 PID loop (SCENES.md) around the
- *                                            FMU, printing "t tip_y" per step of 1 ms;
+ *                                            FMU, printing "t tip_y" per step of 1 ms after
+ *                                            the loop, and on stderr "loop <seconds>": the
+ *                                            wall time from fmi2Instantiate to fmi2FreeInstance;
  *   fmi_host sequences DIR IDENTIFIER GUID   call sequences of the standard and misuse,
  *                                            printing "ok <check>" for each that holds.
  * Value references: 0..2 the solver parameters, 3 motor_torque, 4..6 tip_x, tip_y, tip_z.
  * Exit 0 when all went as expected, else the number of the failed check (> 1). */
+#define _POSIX_C_SOURCE 199309L /* clock_gettime */
 #include <dlfcn.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "fmi2Functions.h"
 
@@ -82,17 +86,27 @@ static int run(const api *f, fmi2Component c, double t0, double h, int n, double
     return 1;
 }
 
+static double seconds(void)
+{
+    struct timespec now;
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    return (double)now.tv_sec + 1e-9 * (double)now.tv_nsec;
+}
+
 static int pid(const api *f, double end)
 {
-    fmi2Component c = fresh(f, "c_host");
-    if (!c || !initialize(f, c, 0.0)) return 4;
     const double h = 1e-3, ref = 0.05, kp = 5000.0, ki = 7000.0, kd = 1300.0;
     int n = (int)(end / h + 0.5);
+    double *tip = malloc(((size_t)n + 1) * sizeof *tip);
+    if (!tip) return 4;
+    double start = seconds();
+    fmi2Component c = fresh(f, "c_host");
+    if (!c || !initialize(f, c, 0.0)) return 4;
     double integral = 0.0, previous = 0.0;
     for (int k = 0; k <= n; ++k) {
         double y, tau;
         if (f->get(c, &TIP_Y, 1, &y) != fmi2OK) return 3;
-        printf("%.17g %.17g\n", k * h, y);
+        tip[k] = y;
         double e = ref - y;
         integral += h * e;
         double derivative = k == 0 ? 0.0 : (e - previous) / h;
@@ -104,6 +118,9 @@ static int pid(const api *f, double end)
     }
     if (f->terminate(c) != fmi2OK) return 3;
     f->free_instance(c);
+    fprintf(stderr, "loop %.6f\n", seconds() - start);
+    for (int k = 0; k <= n; ++k) printf("%.17g %.17g\n", k * h, tip[k]);
+    free(tip);
     return 0;
 }
 

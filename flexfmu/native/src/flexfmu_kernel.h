@@ -97,17 +97,20 @@ FX_API fx_status fx_sensors(fx_instance *instance, double *out);
 /* The largest constraint residual |Phi| at the current state. */
 FX_API double fx_constraint_residual(fx_instance *instance);
 
-/* The modal coordinates of all flexible bodies, body by body, into out[n_modes]. */
-FX_API void fx_modal_coordinates(const fx_instance *instance, double *out);
+/* The positions q of all bodies into out[FX_COUNT_POSITIONS]: per body its frame origin
+ * r (3) [m], rotation matrix A (3 x 3, row-major: global = A body) and modal coordinates
+ * a (n_modes), body after body. */
+FX_API void fx_positions(const fx_instance *instance, double *out);
 
 /* Run over event instants times[0..n-1] (increasing): at each, advance to it; if
  * flags[k] & FX_EVENT_CONTROL the discrete PID of the image updates its output input; if
  * flags[k] & FX_EVENT_RECORD the sensors are written to values (one row of n_sensors),
- * the constraint residual to residuals and the modal coordinates to modal (either may be
- * NULL), and *rows is advanced. Stops at the first failure with the rows so far. */
+ * the constraint residual to residuals and the positions to positions (one row of
+ * FX_COUNT_POSITIONS; either may be NULL), and *rows is advanced. Stops at the first
+ * failure with the rows so far. */
 enum { FX_EVENT_CONTROL = 1, FX_EVENT_RECORD = 2 };
 FX_API fx_status fx_run_events(fx_instance *instance, const double *times, const int *flags,
-                               size_t n, double *values, double *residuals, double *modal,
+                               size_t n, double *values, double *residuals, double *positions,
                                size_t *rows);
 
 /* The whole integrator and controller state as doubles (bit-exact round trip). */

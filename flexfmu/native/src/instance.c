@@ -54,10 +54,10 @@ void fx_instance_free(fx_instance *in)
             free(in->ms[k].Ju);
         }
     free(in->ms);
-    double *buffers[] = {in->inputs, in->M,     in->f,     in->phi_all,  in->J_all,  in->phi,
-                         in->J,      in->Meval, in->Jeval, in->Jplus,    in->Jminus, in->res,
-                         in->rhs,    in->A,     in->dq,    in->acc_part, in->dqh,    in->qtmp,
-                         in->Jtmp,   in->vtmp,  in->vtmp2, in->Kstiff,   in->Kdamp};
+    double *buffers[] = {in->inputs, in->M,     in->f,        in->phi_all, in->J_all,  in->phi,
+                         in->J,      in->Meval, in->Jeval,    in->Jplus,   in->Jminus, in->res,
+                         in->rhs,    in->dq,    in->acc_part, in->dqh,     in->qtmp,   in->Jtmp,
+                         in->vtmp,   in->vtmp2, in->Kstiff,   in->Kdamp,   in->E};
     for (size_t k = 0; k < sizeof buffers / sizeof *buffers; ++k) free(buffers[k]);
     fx_saddle_free(&in->iteration);
     fx_saddle_free(&in->index1);
@@ -126,16 +126,16 @@ fx_status fx_instance_new(const fx_plant *p, fx_instance **out, char *message, s
                    {&in->Jminus, nc * n},
                    {&in->res, n},
                    {&in->rhs, N},
-                   {&in->A, n * n},
                    {&in->dq, n},
                    {&in->acc_part, n},
                    {&in->dqh, n},
                    {&in->qtmp, in->q_size},
                    {&in->Jtmp, 3 * n},
                    {&in->vtmp, 3 * (size_t)max_m},
-                   {&in->vtmp2, 12 * (size_t)max_m},
+                   {&in->vtmp2, 15 * (size_t)max_m},
                    {&in->Kstiff, n},
-                   {&in->Kdamp, n * n}};
+                   {&in->Kdamp, n * n},
+                   {&in->E, n * n}};
     for (size_t k = 0; k < sizeof buffers / sizeof *buffers && ok; ++k)
         ok = (*buffers[k].slot = calloc(buffers[k].count + 1, sizeof(double))) != NULL;
     if (ok) ok = !fx_saddle_init(&in->iteration, p) && !fx_saddle_init(&in->index1, p);
@@ -412,12 +412,9 @@ double fx_constraint_residual(fx_instance *in)
     return r;
 }
 
-void fx_modal_coordinates(const fx_instance *in, double *out)
+void fx_positions(const fx_instance *in, double *out)
 {
-    const fx_plant *p = in->plant;
-    for (int b = 0; b < p->n_bodies; ++b)
-        memcpy(out + p->bodies[b].mode_offset, fx_body_modes(p, in->state.q, b),
-               (size_t)p->bodies[b].n_modes * sizeof(double));
+    memcpy(out, in->state.q, in->q_size * sizeof(double));
 }
 
 /* DiscretePID.update (flexfmu/sim/pid.py): e_k, I_k = I_k-1 + h e_k, D_k with e_-1 = e_0. */
@@ -433,7 +430,7 @@ static double pid_update(fx_instance *in, double measurement)
 }
 
 fx_status fx_run_events(fx_instance *in, const double *times, const int *flags, size_t n,
-                        double *values, double *residuals, double *modal, size_t *rows)
+                        double *values, double *residuals, double *positions, size_t *rows)
 {
     const fx_plant *p = in->plant;
     for (size_t k = 0; k < n; ++k) {
@@ -446,7 +443,7 @@ fx_status fx_run_events(fx_instance *in, const double *times, const int *flags, 
         size_t row = (*rows)++;
         fx_sensors(in, values + row * (size_t)p->n_sensors);
         if (residuals) residuals[row] = fx_constraint_residual(in);
-        if (modal) fx_modal_coordinates(in, modal + row * (size_t)p->n_modes_total);
+        if (positions) fx_positions(in, positions + row * in->q_size);
     }
     return FX_OK;
 }

@@ -103,6 +103,7 @@ static fx_status input_jump(fx_instance *in)
         fx_mass_and_forces(in, at, NULL, s->t, in->inputs, in->Meval, NULL);
         fx_constraints(in, s->t, in->inputs, NULL, in->Jeval);
         in->eval_valid = 1;
+        in->index1_at_eval = 0;
     }
     double *rhs = in->rhs, *before = in->f;
     memset(rhs, 0, (size_t)(n + nc) * sizeof(double));
@@ -110,8 +111,12 @@ static fx_status input_jump(fx_instance *in)
     fx_load_forces(in, s->w, s->t, in->inputs, rhs);
     fx_load_forces(in, s->w, s->t, s->held, before);
     for (int i = 0; i < n; ++i) rhs[i] -= before[i];
-    fx_status st = solve_index1(in, in->Meval, in->Jeval, rhs, s->t);
-    if (st) return st;
+    if (in->index1_at_eval) /* factored for the iteration matrix of the step just taken */
+        fx_saddle_solve(&in->index1, rhs);
+    else {
+        fx_status st = solve_index1(in, in->Meval, in->Jeval, rhs, s->t);
+        if (st) return st;
+    }
     for (int i = 0; i < n; ++i) {
         s->w_dot[i] += rhs[i];
         s->acc[i] += rhs[i];
@@ -122,29 +127,30 @@ static fx_status input_jump(fx_instance *in)
 }
 
 /* GeneralizedAlpha._factorize: the scaled iteration matrix
- * [[M + gamma'/beta' D + K/beta', Phi_q^T], [Phi_q, 0]], factored by bodies. */
+ * [[M + E, Phi_q^T], [Phi_q, 0]], E = gamma'/beta' D + K/beta', factored by bodies from the
+ * factors of [[M, Phi_q^T], [Phi_q, 0]] (kept in index1 for the next input jump). */
 static fx_status factorize(fx_instance *in, const double *M, const double *J, double h,
                            double bprime)
 {
     const fx_plant *p = in->plant;
     int n = p->n;
     double c = (in->gamma / (h * in->beta)) / bprime;
-    for (int b = 0; b < p->n_bodies; ++b) { /* only the bodies' blocks are read */
-        int o = p->bodies[b].offset, nb = p->bodies[b].n_dof;
-        for (int i = o; i < o + nb; ++i) {
-            for (int j = o; j < o + nb; ++j)
-                in->A[(size_t)i * n + j] = M[(size_t)i * n + j] + c * in->Kdamp[(size_t)i * n + j];
-            in->A[(size_t)i * n + i] += in->Kstiff[i] / bprime;
-        }
+    for (int b = 0; b < p->n_bodies; ++b) { /* E on the modal blocks */
+        const fx_body *B = &p->bodies[b];
+        int first = B->offset + B->n_dof - B->n_modes, end = B->offset + B->n_dof;
+        for (int i = first; i < end; ++i)
+            for (int j = first; j < end; ++j)
+                in->E[(size_t)i * n + j] =
+                    c * in->Kdamp[(size_t)i * n + j] + (i == j ? in->Kstiff[i] / bprime : 0.0);
     }
     in->counters.factorizations++;
-    if (fx_saddle_factor(&in->iteration, in->A, J)) {
-        in->factors_valid = 0;
+    in->factors_valid = 0;
+    if (fx_saddle_factor(&in->index1, M, J) || fx_saddle_shift(&in->iteration, &in->index1, in->E))
         return fx_fail(in, FX_ERROR_SOLVER,
                        "singular iteration matrix at h = %.3g s (redundant "
                        "or inconsistent constraints)",
                        h);
-    }
+    in->index1_at_eval = 1;
     in->factors_valid = 1;
     in->factors_h = h;
     return FX_OK;
@@ -197,6 +203,7 @@ static fx_status attempt(fx_instance *in, double h, double *err)
         fx_marker_states(in, tr->q_eval, 1);
         fx_mass_and_forces(in, tr->q_eval, w, t1, in->inputs, M, in->f);
         fx_constraints(in, t1, in->inputs, in->phi, J);
+        in->index1_at_eval = 0;
         double check = 0;
         for (int b = 0; b < p->n_bodies; ++b) { /* M w_dot - f + J^T lambda; M by blocks */
             int o = p->bodies[b].offset, nb = p->bodies[b].n_dof;

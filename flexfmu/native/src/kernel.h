@@ -101,7 +101,9 @@ struct fx_plant {
 typedef struct {
     const fx_plant *p;
     double *L;          /* the bodies' Cholesky factors U_b = L_b^T, packed block after block */
+    double *T;          /* per body the Schur complement left on the modal rows, packed */
     double *W;          /* per body (L_b^-1 J_b^T)^T over the rows that touch it, packed */
+    double *Wpart;      /* per body W's modal columns before the modal rows' elimination */
     double *S;          /* Cholesky factor of J A^-1 J^T (nc, nc) */
     int *rows, *n_rows; /* per body the constraint rows that touch it, and how many */
     double *u;          /* scratch (n + nc) */
@@ -146,15 +148,16 @@ struct fx_instance {
     double *Meval, *Jeval;   /* M and Phi_q of the last Newton iterate (the input jump's) */
     double *Jplus, *Jminus;  /* Phi_q at q moved by +-eps w (J_dot w at the start) */
     double *res, *rhs;       /* (n,), (n + nc,) */
-    double *A;               /* the iteration matrix's (1, 1) block M + gamma'/beta' D + K/beta' */
     fx_saddle iteration;     /* the Newton iteration matrix, factored */
     fx_saddle index1;        /* [[M, J^T], [J, 0]] of an index-1 solve, factored */
     int factors_valid;       /* iteration holds the factors for the step factors_h */
     double factors_h;
-    int eval_valid; /* Meval, Jeval belong to state.q_eval (or q) */
+    int index1_at_eval; /* index1 holds the factors of Meval, Jeval as they are now */
+    double *E;          /* (n, n) iteration matrix - M: damping and stiffness terms */
+    int eval_valid;     /* Meval, Jeval belong to state.q_eval (or q) */
     double *dq, *acc_part, *dqh, *qtmp;
     double *Jtmp;           /* 3 n */
-    double *vtmp, *vtmp2;   /* per-body blocks: 3 m and 12 m */
+    double *vtmp, *vtmp2;   /* per-body blocks: 3 m and 15 m */
     double *Kstiff, *Kdamp; /* modal stiffness (n,) and damping (n, n) on the modal rows */
 };
 
@@ -162,6 +165,7 @@ struct fx_instance {
 fx_status fx_saddle_init(fx_saddle *s, const fx_plant *p);
 void fx_saddle_free(fx_saddle *s);
 int fx_saddle_factor(fx_saddle *s, const double *A, const double *J);
+int fx_saddle_shift(fx_saddle *d, const fx_saddle *s, const double *E);
 void fx_saddle_solve(const fx_saddle *s, double *rhs);
 
 /* linalg.c */

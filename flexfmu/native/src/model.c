@@ -271,7 +271,7 @@ static void body_terms(fx_instance *in, int b, const double *q, const double *w,
         if (!w) return;
         const double *rd = wb, *om = wb + 3, *ad = wb + 6;
         double vb[3], Mvw_dot[9] = {0}, J_dot[9] = {0}, p_v_rot[3], p_w[3], t1[3], t2[3], t3[3];
-        double *Mwa_dot = in->vtmp2 + 9 * m; /* (3, m) */
+        double *Mwa_dot = in->vtmp2 + 9 * m; /* (3, m), then om ad^T (3, m) */
         for (int i = 0; i < 3; ++i) vb[i] = A[i] * rd[0] + A[3 + i] * rd[1] + A[6 + i] * rd[2];
         for (int e = 0; e < 3 * m; ++e) Mwa_dot[e] = 0.0;
         for (int k = 0; k < m; ++k) {
@@ -310,16 +310,23 @@ static void body_terms(fx_instance *in, int b, const double *q, const double *w,
             for (int l = 0; l < m; ++l) h += Mwa_dot[i * m + l] * ad[l];
             f[o + 3 + i] -= h;
         }
-        /* h[6:] = -St^T (om x vb) + Mwa_dot^T om - dT/da */
-        for (int k = 0; k < m; ++k) {
-            double h = 0, dT = 0;
-            for (int i = 0; i < 3; ++i) {
-                h += -B->St[i * m + k] * omvb[i] + Mwa_dot[i * m + k] * om[i];
-                for (int j = 0; j < 3; ++j)
-                    dT += B->Aq[k * 9 + i * 3 + j] * vb[i] * om[j] +
-                          dJ[k * 9 + i * 3 + j] * 0.5 * om[i] * om[j];
-                for (int l = 0; l < m; ++l) dT += B->Dq[k * 3 * m + i * m + l] * om[i] * ad[l];
+        /* h[6:] = -St^T (om x vb) + Mwa_dot^T om - dT/da, with dT/da_k = Aq_k : (vb om^T)
+         * + dJ_k : (om om^T) / 2 + Dq_k : (om ad^T), the products formed once */
+        double vb_om[9], om_om[9], *om_ad = Mwa_dot + 3 * m; /* (3, m) */
+        for (int i = 0; i < 3; ++i) {
+            for (int j = 0; j < 3; ++j) {
+                vb_om[i * 3 + j] = vb[i] * om[j];
+                om_om[i * 3 + j] = 0.5 * om[i] * om[j];
             }
+            for (int l = 0; l < m; ++l) om_ad[i * m + l] = om[i] * ad[l];
+        }
+        for (int k = 0; k < m; ++k) {
+            const double *Aqk = B->Aq + k * 9, *dJk = dJ + k * 9, *Dqk = B->Dq + k * 3 * m;
+            double h = 0, dT = 0;
+            for (int i = 0; i < 3; ++i)
+                h += -B->St[i * m + k] * omvb[i] + Mwa_dot[i * m + k] * om[i];
+            for (int e = 0; e < 9; ++e) dT += Aqk[e] * vb_om[e] + dJk[e] * om_om[e];
+            for (int e = 0; e < 3 * m; ++e) dT += Dqk[e] * om_ad[e];
             f[o + 6 + k] -= h - dT;
         }
         if (p->gravity_on) { /* V = -g . (m r + A S(a)), S(a) = S0 + St a */

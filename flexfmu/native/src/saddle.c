@@ -1,48 +1,77 @@
 /* The saddle-point systems of the method, [[A, J^T], [J, 0]] [x; y] = [f; g], with A
  * block-diagonal (one block per body) and symmetric positive definite: the mass matrix M
- * (index-1 accelerations) or M + gamma'/beta' D + K/beta' (the Newton iteration matrix).
+ * (index-1 accelerations) or M + E, E = gamma'/beta' D + K/beta' (the Newton iteration
+ * matrix).
  *
  * Factored by blocks: A_b = L_b L_b^T (Cholesky, stored as U_b = L_b^T), W_b = L_b^-1 J_b^T
  * over the constraint rows that touch body b, and the Schur complement
  * S = J A^-1 J^T = sum_b W_b^T W_b = L_S L_S^T. Then u = L^-1 f, y = S^-1 (W^T u - g),
- * x = L^-T (u - W y). The cost grows with the bodies
- * and the constraint rows, not with the cube of all unknowns; no pivoting is needed, since
- * both A and S are positive definite when the constraints are independent. */
+ * x = L^-T (u - W y). The cost grows with the bodies and the constraint rows, not with the
+ * cube of all unknowns; no pivoting is needed, since both A and S are positive definite
+ * when the constraints are independent.
+ *
+ * E lies in the modal rows and columns of each body, which come last in its block: the
+ * factors of M and M + E share the rows above them. So each factorization keeps the part of
+ * the elimination that reaches the modal rows (the trailing Schur complement and the
+ * partial W), and fx_saddle_shift factors [[M + E, J^T], [J, 0]] from there. The Newton
+ * iteration matrix is always formed so, from the factors of M at the same positions, which
+ * the input jump of the next step then uses as they are. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "kernel.h"
 
-/* In-place Cholesky A = U^T U of the n x n row-major a (upper triangle read and
- * overwritten by U), row by row with dot products. 0, or 1 if not positive definite. */
-static int cholesky(double *a, int n)
+/* Rows [from, to) of the in-place right-looking Cholesky A = U^T U of the n x n row-major a
+ * (upper triangle read and overwritten by U; its diagonal holds 1 / U_kk, so that the
+ * solves multiply): row k of U, then its outer product taken from the rows below, two rows
+ * at a time along contiguous rows. 0, or 1 if not positive definite. */
+static int cholesky_rows(double *a, int n, int from, int to)
 {
-    for (int i = 0; i < n; ++i) {
-        double *ri = a + (size_t)i * n;
-        for (int j = i; j < n; ++j) {
-            double s = ri[j];
-            for (int k = 0; k < i; ++k) s -= a[(size_t)k * n + i] * a[(size_t)k * n + j];
-            if (j == i) {
-                if (!(s > 0.0)) return 1;
-                ri[i] = sqrt(s);
-            } else {
-                ri[j] = s / ri[i];
+    for (int k = from; k < to; ++k) {
+        double *rk = a + (size_t)k * n;
+        if (!(rk[k] > 0.0)) return 1;
+        double inv = 1.0 / sqrt(rk[k]);
+        rk[k] = inv;
+        for (int j = k + 1; j < n; ++j) rk[j] *= inv;
+        int i = k + 1;
+        for (; i + 1 < n; i += 2) {
+            double *ri = a + (size_t)i * n, *rn = ri + n, f = rk[i], g = rk[i + 1];
+            ri[i] -= f * rk[i];
+            for (int j = i + 1; j < n; ++j) {
+                double r = rk[j];
+                ri[j] -= f * r;
+                rn[j] -= g * r;
             }
         }
+        if (i < n) a[(size_t)i * n + i] -= rk[i] * rk[i];
     }
     return 0;
 }
 
-/* U^T z = b in place (U upper, n x n): column by column, contiguous in U's rows. */
-static void forward(const double *U, int n, double *b)
+/* Columns [from, to) of U^T z = b in place (U upper, n x n, 1 / U_kk on its diagonal),
+ * contiguous in U's rows. */
+static void forward_rows(const double *U, int n, double *b, int from, int to)
 {
-    for (int k = 0; k < n; ++k) {
+    for (int k = from; k < to; ++k) {
         const double *rk = U + (size_t)k * n;
-        double z = b[k] / rk[k];
+        double z = b[k] * rk[k];
         b[k] = z;
         for (int i = k + 1; i < n; ++i) b[i] -= rk[i] * z;
     }
+}
+
+/* The sum of a[i] b[i] in two interleaved partial sums (two addition chains, not one). */
+static double dot(const double *a, const double *b, int n)
+{
+    double s0 = 0, s1 = 0;
+    int i = 0;
+    for (; i + 1 < n; i += 2) {
+        s0 += a[i] * b[i];
+        s1 += a[i + 1] * b[i + 1];
+    }
+    if (i < n) s0 += a[i] * b[i];
+    return s0 + s1;
 }
 
 /* U z = b in place. */
@@ -50,42 +79,75 @@ static void backward(const double *U, int n, double *b)
 {
     for (int i = n - 1; i >= 0; --i) {
         const double *ri = U + (size_t)i * n;
-        double s = b[i];
-        for (int k = i + 1; k < n; ++k) s -= ri[k] * b[k];
-        b[i] = s / ri[i];
+        b[i] = (b[i] - dot(ri + i + 1, b + i + 1, n - i - 1)) * ri[i];
     }
 }
 
-static double dot(const double *a, const double *b, int n)
-{
-    double s = 0;
-    for (int i = 0; i < n; ++i) s += a[i] * b[i];
-    return s;
-}
+/* The body of marker k (-1: ground). */
+static int marker_body(const fx_plant *p, int k) { return k < 0 ? -1 : p->markers[k].body; }
 
 fx_status fx_saddle_init(fx_saddle *s, const fx_plant *p)
 {
     memset(s, 0, sizeof *s);
     s->p = p;
-    size_t blocks = 0, nc = (size_t)p->n_active;
-    for (int b = 0; b < p->n_bodies; ++b) blocks += (size_t)p->bodies[b].n_dof * p->bodies[b].n_dof;
+    size_t blocks = 0, modal = 0, nc = (size_t)p->n_active;
+    for (int b = 0; b < p->n_bodies; ++b) {
+        size_t nb = (size_t)p->bodies[b].n_dof, m = (size_t)p->bodies[b].n_modes;
+        blocks += nb * nb;
+        modal += m * m;
+    }
     s->L = calloc(blocks + 1, sizeof(double));
+    s->T = calloc(modal + 1, sizeof(double));
     s->W = calloc((size_t)p->n * nc + 1, sizeof(double));
+    s->Wpart = calloc((size_t)p->n * nc + 1, sizeof(double));
     s->S = calloc(nc * nc + 1, sizeof(double));
     s->rows = calloc((size_t)p->n_bodies * nc + 1, sizeof(int));
     s->n_rows = calloc((size_t)p->n_bodies + 1, sizeof(int));
     s->u = calloc((size_t)p->n + nc + 1, sizeof(double));
-    return s->L && s->W && s->S && s->rows && s->n_rows && s->u ? FX_OK : FX_ERROR_MEMORY;
+    if (!(s->L && s->T && s->W && s->Wpart && s->S && s->rows && s->n_rows && s->u))
+        return FX_ERROR_MEMORY;
+    /* the rows that touch body b: those of the joints with a marker on it */
+    for (int r = 0; r < p->n_active; ++r)
+        for (int k = 0; k < p->n_joints; ++k) {
+            const fx_joint *j = &p->joints[k];
+            if (p->active_rows[r] < j->first_row || p->active_rows[r] >= j->first_row + j->n_rows)
+                continue;
+            int bi = marker_body(p, j->marker_i), bj = marker_body(p, j->marker_j);
+            for (int b = 0; b < p->n_bodies; ++b)
+                if (b == bi || b == bj) s->rows[(size_t)b * nc + s->n_rows[b]++] = r;
+        }
+    return FX_OK;
 }
 
 void fx_saddle_free(fx_saddle *s)
 {
     free(s->L);
+    free(s->T);
     free(s->W);
+    free(s->Wpart);
     free(s->S);
     free(s->rows);
     free(s->n_rows);
     free(s->u);
+}
+
+/* The modal rows of body b's block start at r0 = n_dof - n_modes. */
+static int first_modal(const fx_body *B) { return B->n_dof - B->n_modes; }
+
+/* Factor L's block nb from row r0 on, W's rows from column r0 on (W and Wpart at body b),
+ * and add the body's W_b^T W_b to S. */
+static int finish_body(fx_saddle *s, int b, double *L, double *W)
+{
+    const fx_plant *p = s->p;
+    int nc = p->n_active, nb = p->bodies[b].n_dof, r0 = first_modal(&p->bodies[b]);
+    int t = s->n_rows[b];
+    const int *rows = s->rows + (size_t)b * nc;
+    if (cholesky_rows(L, nb, r0, nb)) return 1;
+    for (int j = 0; j < t; ++j) forward_rows(L, nb, W + (size_t)j * nb, r0, nb);
+    for (int a = 0; a < t; ++a) /* S += W_b^T W_b (upper triangle) */
+        for (int c = a; c < t; ++c)
+            s->S[(size_t)rows[a] * nc + rows[c]] += dot(W + (size_t)a * nb, W + (size_t)c * nb, nb);
+    return 0;
 }
 
 /* Factor with A (n, n), of which the upper triangles of the bodies' diagonal blocks are
@@ -95,33 +157,63 @@ int fx_saddle_factor(fx_saddle *s, const double *A, const double *J)
 {
     const fx_plant *p = s->p;
     int n = p->n, nc = p->n_active;
-    double *L = s->L, *W = s->W;
+    double *L = s->L, *W = s->W, *T = s->T, *Wpart = s->Wpart;
     memset(s->S, 0, (size_t)nc * nc * sizeof(double));
     for (int b = 0; b < p->n_bodies; ++b) {
-        int o = p->bodies[b].offset, nb = p->bodies[b].n_dof, t = 0;
-        int *rows = s->rows + (size_t)b * nc;
+        int o = p->bodies[b].offset, nb = p->bodies[b].n_dof, m = p->bodies[b].n_modes;
+        int r0 = nb - m, t = s->n_rows[b];
+        const int *rows = s->rows + (size_t)b * nc;
         for (int i = 0; i < nb; ++i)
             memcpy(L + (size_t)i * nb, A + (size_t)(o + i) * n + o, (size_t)nb * sizeof(double));
-        if (cholesky(L, nb)) return 1;
-        for (int r = 0; r < nc; ++r) { /* the rows of J that touch body b */
-            const double *Jr = J + (size_t)r * n + o;
-            int touches = 0;
-            for (int i = 0; i < nb && !touches; ++i) touches = Jr[i] != 0.0;
-            if (touches) rows[t++] = r;
-        }
-        s->n_rows[b] = t;
+        if (cholesky_rows(L, nb, 0, r0)) return 1;
+        for (int i = 0; i < m; ++i) /* the Schur complement the modal rows are left with */
+            memcpy(T + (size_t)i * m, L + (size_t)(r0 + i) * nb + r0, (size_t)m * sizeof(double));
         for (int j = 0; j < t; ++j) { /* W_b^T (t, nb): rows L_b^-1 J_r^T */
-            memcpy(W + (size_t)j * nb, J + (size_t)rows[j] * n + o, (size_t)nb * sizeof(double));
-            forward(L, nb, W + (size_t)j * nb);
+            double *Wj = W + (size_t)j * nb;
+            memcpy(Wj, J + (size_t)rows[j] * n + o, (size_t)nb * sizeof(double));
+            forward_rows(L, nb, Wj, 0, r0);
+            memcpy(Wpart + (size_t)j * m, Wj + r0, (size_t)m * sizeof(double));
         }
-        for (int a = 0; a < t; ++a) /* S += W_b^T W_b (upper triangle) */
-            for (int c = a; c < t; ++c)
-                s->S[(size_t)rows[a] * nc + rows[c]] +=
-                    dot(W + (size_t)a * nb, W + (size_t)c * nb, nb);
+        if (finish_body(s, b, L, W)) return 1;
         L += (size_t)nb * nb;
         W += (size_t)nb * t;
+        T += (size_t)m * m;
+        Wpart += (size_t)m * t;
     }
-    return nc && cholesky(s->S, nc) ? 2 : 0;
+    return nc && cholesky_rows(s->S, nc, 0, nc) ? 2 : 0;
+}
+
+/* The factors of [[A + E, J^T], [J, 0]] into d, from those of [[A, J^T], [J, 0]] in s; E
+ * (n, n) is read in the modal blocks of the bodies only (it is zero elsewhere). Returns as
+ * fx_saddle_factor. */
+int fx_saddle_shift(fx_saddle *d, const fx_saddle *s, const double *E)
+{
+    const fx_plant *p = s->p;
+    int n = p->n, nc = p->n_active;
+    double *L = d->L, *W = d->W;
+    const double *T = s->T, *Wpart = s->Wpart;
+    memset(d->S, 0, (size_t)nc * nc * sizeof(double));
+    for (int b = 0; b < p->n_bodies; ++b) {
+        int nb = p->bodies[b].n_dof, m = p->bodies[b].n_modes, r0 = nb - m, t = s->n_rows[b];
+        int first = p->bodies[b].offset + r0;
+        size_t block = (size_t)nb * nb, offset = (size_t)(L - d->L);
+        memcpy(L, s->L + offset, block * sizeof(double));
+        for (int i = 0; i < m; ++i)
+            for (int j = i; j < m; ++j)
+                L[(size_t)(r0 + i) * nb + r0 + j] =
+                    T[(size_t)i * m + j] + E[(size_t)(first + i) * n + first + j];
+        for (int j = 0; j < t; ++j) {
+            double *Wj = W + (size_t)j * nb;
+            memcpy(Wj, s->W + (size_t)(W - d->W) + (size_t)j * nb, (size_t)r0 * sizeof(double));
+            memcpy(Wj + r0, Wpart + (size_t)j * m, (size_t)m * sizeof(double));
+        }
+        if (finish_body(d, b, L, W)) return 1;
+        L += block;
+        W += (size_t)nb * t;
+        T += (size_t)m * m;
+        Wpart += (size_t)m * t;
+    }
+    return nc && cholesky_rows(d->S, nc, 0, nc) ? 2 : 0;
 }
 
 /* Solve with the factors; rhs = [f (n); g (nc)] is overwritten by [x; y]. */
@@ -135,13 +227,13 @@ void fx_saddle_solve(const fx_saddle *s, double *rhs)
     for (int b = 0; b < p->n_bodies; ++b) { /* u = L^-1 f; y = W^T u - g */
         int o = p->bodies[b].offset, nb = p->bodies[b].n_dof, t = s->n_rows[b];
         const int *rows = s->rows + (size_t)b * nc;
-        forward(L, nb, rhs + o);
+        forward_rows(L, nb, rhs + o, 0, nb);
         for (int j = 0; j < t; ++j) y[rows[j]] += dot(W + (size_t)j * nb, rhs + o, nb);
         L += (size_t)nb * nb;
         W += (size_t)nb * t;
     }
     if (nc) {
-        forward(s->S, nc, y);
+        forward_rows(s->S, nc, y, 0, nc);
         backward(s->S, nc, y);
     }
     L = s->L;
