@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import csv
 import io
+import math
 import sys
 import warnings
 from pathlib import Path
@@ -31,9 +32,14 @@ def cmd_modes(args) -> int:
     if args.csv is not None and args.csv.is_dir():
         raise InputError("is a folder: give the CSV file to write", field="--csv",
                          value=str(args.csv))
-    rows = []
+    if args.plot is not None:
+        from .sim.output import check_folder
+        check_folder(args.plot, "--plot")
+    rows, figures = [], []
     for body, model in _models(Path(args.source), args.nodes):
         modes = normal_modes(model, args.count)
+        if args.plot is not None:
+            figures.append((body, model, modes))
         print(f"{body}: {model.n_nodes} nodes, {model.free.size} free DOFs, "
               f"{modes.n_rigid} rigid-body mode(s) left out")
         print(f"  {'mode':>4}  {'frequency [Hz]':>16}")
@@ -48,19 +54,31 @@ def cmd_modes(args) -> int:
         w.writerows((b, i, repr(float(f))) for b, i, f in rows)
         args.csv.parent.mkdir(parents=True, exist_ok=True)
         replace_atomically({args.csv: lambda fh: fh.write(text.getvalue().encode())})
+    if figures:
+        from .post.modes import save_mode_figures
+        for path in save_mode_figures(figures, args.plot):
+            print(f"  figure: {path}")
     return 0
 
 
 def cmd_run(args) -> int:
     from .post.plots import plot_result
-    from .sim.output import prepare, write_set
-    from .sim.run import SimulationFailed, SimulationInterrupted, simulate
+    from .sim.output import prepare, read_csv, write_set
+    from .sim.plant import build_plant
+    from .sim.run import Result, SimulationFailed, SimulationInterrupted, simulate
 
     source = Path(args.scenario)
     scene = load_scene(source)
+    reference = None
+    if args.compare is not None:               # before the run: a bad file costs nothing
+        t, values = read_csv(args.compare)
+        reference = Result(args.compare.stem, t, values)
+    if not (math.isfinite(args.exaggerate) and args.exaggerate > 0):
+        raise InputError("must be finite and > 0", field="--exaggerate", value=args.exaggerate)
     prepare(args.out, source.stem)              # before the run: nothing computed is lost
+    plant = build_plant(scene)
     try:
-        result = simulate(scene, progress=True)
+        result = simulate(scene, plant=plant, progress=True, motion=args.animate or args.vtk)
     except SimulationFailed as exc:
         interrupted = isinstance(exc, SimulationInterrupted)
         reason = "interrupted" if interrupted else str(exc)
@@ -74,12 +92,20 @@ def cmd_run(args) -> int:
           f"residual {result.max_constraint_residual:.2g}")
     for label in result.removed_constraints:
         print(f"  redundant constraint removed: {label}")
-    if args.plot:
-        figures = plot_result(result, args.out)
+    if args.plot or reference is not None:
+        figures = plot_result(result, scene, args.out, reference, source.stem)
         for p in figures:
             print(f"  figure: {p}")
         if not figures:
             print("  no figures: the scene has no sensors")
+    if args.animate:
+        from .post.animate import animate
+        for p in animate(result, plant, args.out / f"{source.stem}.gif", args.exaggerate):
+            print(f"  animation: {p}")
+    if args.vtk:
+        from .post.vtk import write_vtk
+        pvd, frames = write_vtk(result, plant, args.out, source.stem)
+        print(f"  ParaView: {pvd} ({frames} instants)")
     return 0
 
 
@@ -97,6 +123,8 @@ def parser() -> argparse.ArgumentParser:
     m.add_argument("source", help="scenario file (.toml) or ANSYS stiffness/mass file (.full)")
     m.add_argument("--count", type=int, default=10, help="modes per body (default 10)")
     m.add_argument("--csv", type=Path, help="also write columns body,mode,frequency_hz here")
+    m.add_argument("--plot", type=Path, metavar="DIR",
+                   help="also draw each body's mode shapes, with their frequencies, into DIR")
     m.add_argument("--nodes", type=Path, help="node coordinates for a .full file (.rst, .cdb or "
                    "NLIST text; default: a .rst or .cdb of the same name beside it)")
     m.set_defaults(func=cmd_modes)
@@ -107,6 +135,18 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("scenario", help="scenario file (.toml)")
     r.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
     r.add_argument("--plot", action="store_true", help="also write PNG figures")
+    r.add_argument("--animate", action="store_true",
+                   help="also write DIR/<stem>.gif (and .mp4 where ffmpeg exists): the bodies "
+                        "in motion")
+    r.add_argument("--exaggerate", type=float, default=1.0, metavar="FACTOR",
+                   help="draw the elastic deformation FACTOR times larger in the animation "
+                        "(default 1: to scale)")
+    r.add_argument("--vtk", action="store_true",
+                   help="also write DIR/<stem>.pvd with DIR/<stem>_vtk/*.vtu: a ParaView time "
+                        "series of the bodies (displacement, stress)")
+    r.add_argument("--compare", type=Path, metavar="REF.csv",
+                   help="draw a reference run (a CSV as this command writes) over the "
+                        "figures, with the difference (implies --plot)")
     r.set_defaults(func=cmd_run)
     return p
 

@@ -3,10 +3,37 @@ has no FE data and no flexfmu."""
 
 from __future__ import annotations
 
+import base64
 import html
+import io
 import platform
 from importlib.metadata import version
 from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from flexfmu.post.modes import mode_figure
+from flexfmu.post.vtk import mesh_cells
+from flexfmu.sim.watch import LINEAR_RANGE
+
+STYLE = """
+body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; max-width: 60rem;
+       margin: 2rem auto; padding: 0 1.5rem; color: #1d2733; line-height: 1.5; }
+h1 { font-size: 1.8rem; border-bottom: 3px solid #2f6db5; padding-bottom: .3rem; }
+h2 { font-size: 1.25rem; margin-top: 2rem; color: #2f6db5; }
+table { border-collapse: collapse; width: 100%; margin: .8rem 0; font-size: .92rem; }
+th, td { border: 1px solid #d5dbe3; padding: .35rem .6rem; text-align: left; vertical-align: top; }
+th { background: #eef3f9; }
+tr:nth-child(even) td { background: #f8fafc; }
+code, pre { background: #f2f4f7; border-radius: 4px; font-size: .88rem; }
+code { padding: .05rem .3rem; }
+pre { padding: .8rem 1rem; overflow-x: auto; }
+figure { margin: 1rem 0; text-align: center; }
+figure img { max-width: 100%; border: 1px solid #e3e7ed; }
+figcaption { font-size: .85rem; color: #5b6675; }
+.facts { display: grid; grid-template-columns: max-content 1fr; gap: .2rem 1rem; }
+"""
 
 
 REQUIRED = ("numpy", "scipy", "pythonfmu")
@@ -58,6 +85,60 @@ another Python installation) and adds the build's site-packages to sys.path.</p>
 """
 
 
+def _embedded(fig) -> str:
+    """A figure as an <img> with the PNG inside the page (the FMU's page stands alone)."""
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=90)
+    plt.close(fig)
+    data = base64.b64encode(buffer.getvalue()).decode()
+    return f'<img src="data:image/png;base64,{data}" alt="figure">'
+
+
+def _figures(scene, plant) -> str:
+    """The retained modes of each flexible body and their frequencies, as figures."""
+    e, out, bars = html.escape, [], []
+    for body in plant.system.bodies:
+        reduced = body.reduced
+        if reduced is None:
+            continue
+        cells = mesh_cells(scene, body.name, reduced.coords.shape[0])
+        fig = mode_figure(body.name, reduced.coords, reduced.modes_t, reduced.frequencies_hz,
+                          cells, "retained modes of the plant")
+        out.append(f"<figure>{_embedded(fig)}<figcaption>{e(body.name)}: the retained modes "
+                   "(orthonormalised Craig-Bampton basis) the plant integrates</figcaption>"
+                   "</figure>")
+        bars.append((body.name, reduced.frequencies_hz))
+    if bars:
+        fig, ax = plt.subplots(figsize=(7, 2.2 + 0.25 * len(bars)))
+        for k, (name, f) in enumerate(bars):
+            ax.scatter(f, np.full(f.size, k), marker="|", s=300, lw=2, label=name)
+        ax.set_xscale("log")
+        ax.set_yticks(range(len(bars)), [name for name, _ in bars])
+        ax.set_xlabel("frequency [Hz]")
+        ax.grid(alpha=0.3, which="both")
+        ax.set_title("frequencies of the retained modes", fontsize=10)
+        fig.tight_layout()
+        out.insert(0, f"<figure>{_embedded(fig)}</figure>")
+    return "\n".join(out)
+
+
+def _validity(plant) -> str:
+    """The validity range in numbers: deflections, frequencies, the solver step."""
+    e, rows = html.escape, []
+    for body in plant.system.bodies:
+        if body.reduced is not None:
+            size = float(np.linalg.norm(np.ptp(body.reduced.coords, axis=0)))
+            rows.append((body.name, f"nodal deflections below {LINEAR_RANGE * size:.3g} m "
+                         f"({LINEAR_RANGE:.0%} of its size {size:.3g} m); motion below "
+                         f"{body.reduced.frequencies_hz.max():.4g} Hz, its highest retained "
+                         "mode"))
+    cells = "".join(f"<tr><td>{e(a)}</td><td>{e(b)}</td></tr>" for a, b in rows)
+    step = plant.scene.solver.step
+    return (f"<table><tr><th>body</th><th>valid for</th></tr>{cells}</table>"
+            f"<p>Generalized-alpha step {step:g} s (parameter <code>solver_step</code>): "
+            "communication steps longer than it are split into it.</p>")
+
+
 def write_documentation(folder: Path, scene, plant, spec: dict, ident: str, *,
                         runtime: str, notes=()) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
@@ -79,7 +160,8 @@ def write_documentation(folder: Path, scene, plant, spec: dict, ident: str, *,
     how = _listed("How this FMU runs the plant:", notes) + \
         _listed("Simplified exactly before integration:", plant.shortcuts)
     page = f"""<!DOCTYPE html>
-<html><head><meta charset="utf-8"><title>{e(ident)}: flexfmu plant</title></head><body>
+<html><head><meta charset="utf-8"><title>{e(ident)}: flexfmu plant</title>
+<style>{STYLE}</style></head><body>
 <h1>{e(ident)}</h1>
 <p>{e(scene.description or scene.name)}</p>
 <p>A flexible multibody plant made by flexfmu {e(v['flexfmu'])}: flexible bodies reduced to
@@ -87,14 +169,16 @@ orthonormalised Craig-Bampton modes in the floating frame of reference, joints a
 constraints with Lagrange multipliers, integrated by generalized-alpha (index 3) inside each
 communication step. Gravity {e(str(list(scene.gravity)))} m/s<sup>2</sup>.</p>
 {how}<h2>Bodies</h2>
-<table border="1"><tr><th>body</th><th>kind</th><th>natural frequencies of the body on its own, retained modes [Hz]</th>
+<table><tr><th>body</th><th>kind</th><th>natural frequencies of the body on its own, retained modes [Hz]</th>
 <th>modal damping ratios</th><th>mass [kg]</th></tr>{rows(bodies)}</table>
+{_figures(scene, plant)}
 <h2>Variables</h2>
-<table border="1"><tr><th>name</th><th>kind</th><th>unit</th><th>start</th><th>description</th></tr>
+<table><tr><th>name</th><th>kind</th><th>unit</th><th>start</th><th>description</th></tr>
 {rows(variables)}</table>
 <p>Outputs depend on the state only (no direct feedthrough). Inputs are held constant over
 each communication step (zero-order hold).</p>
 <h2>Validity</h2>
+{_validity(plant)}
 {_running(runtime, v, ident)}<pre>
 from fmpy import simulate_fmu
 result = simulate_fmu("{e(ident)}.fmu", stop_time=10.0, output_interval=1e-3)

@@ -2,35 +2,19 @@
 
 from __future__ import annotations
 
-from flexfmu.mbs.signals import Input
 from flexfmu.scene import Scene
+from flexfmu.scene.units import input_units, sensor_units
 
 # SI base-unit exponents of the units the FMU uses (FMI 2.0 UnitDefinitions)
 BASE_UNITS = {"m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2},
               "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "N": {"kg": 1, "m": 1, "s": -2},
               "N.m": {"kg": 1, "m": 2, "s": -2}, "Pa": {"kg": 1, "m": -1, "s": -2},
               "J": {"kg": 1, "m": 2, "s": -2}, "s": {"s": 1}}
-SENSOR_UNITS = {"position": "m", "displacement": "m", "velocity": "m/s",
-                "acceleration": "m/s2", "joint_angle": "rad", "joint_rate": "rad/s",
-                "reaction": "N", "stress": "Pa", "energy": "J", "modal": ""}
-LOAD_UNITS = {"force": "N", "torque": "N.m", "joint_motor": "N.m"}
-
-
-def input_units(scene: Scene) -> dict:
-    """Unit of each input, from the load (or joint motion) its signal drives."""
-    units = {}
-    for load in scene.loads:
-        if isinstance(load.signal, Input):
-            units[load.signal.name] = LOAD_UNITS.get(load.kind, "")
-    for joint in scene.joints:
-        if isinstance(joint.motion, Input):
-            units[joint.motion.name] = "rad" if joint.kind.value == "revolute" else "m"
-    return units
 
 
 def interface(scene: Scene, bodies: dict) -> dict:
     """Plain-data description of the FMU's variables (written as interface.json)."""
-    units = input_units(scene)
+    units, sensor_unit = input_units(scene), sensor_units(scene)
     inputs = [{"name": k, "start": v, "unit": units.get(k, ""),
                "description": f"input {k} [{units.get(k, '-')}], held over each communication step"}
               for k, v in scene.inputs.items()]
@@ -38,7 +22,7 @@ def interface(scene: Scene, bodies: dict) -> dict:
     for s in scene.sensors:
         if s.name in scene.inputs:
             continue                      # the input variable of that name shows its value
-        unit = units.get(s.signal, "") if s.kind == "input" else SENSOR_UNITS[s.kind]
+        unit = sensor_unit[s.name]
         where = f" of {s.where.body} at {list(s.where.at)}" if s.where is not None else ""
         detail = f" {s.component}" if s.component else ""
         outputs.append({"name": s.name, "unit": unit,

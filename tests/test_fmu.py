@@ -563,3 +563,35 @@ def test_a_damaged_plant_image_is_refused_at_instantiation(unzipped, tmp_path, c
         s.instantiate()
     assert "plant image: checksum mismatch: the file is truncated or corrupted" in \
         capsys.readouterr().out
+
+
+CHROMIUM = shutil.which("chromium")
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="needs Debian's chromium (.ci/run installs it)")
+def test_documentation_page_renders_with_its_figures(unzipped, tmp_path):
+    """documentation/index.html stands alone: a stylesheet and the figures (frequencies,
+    mode shapes) inside it; headless Chromium renders it with the figures drawn (the
+    matplotlib blue of their lines is on the screenshot); the validity range in numbers."""
+    import base64
+    import io
+    import re
+    from PIL import Image
+    text = (Path(unzipped) / "documentation" / "index.html").read_text()
+    assert "<style>" in text and 'src="http' not in text
+    images = [Image.open(io.BytesIO(base64.b64decode(data)))
+              for data in re.findall(r'src="data:image/png;base64,([^"]+)"', text)]
+    assert len(images) == 2 and all(im.size[0] > 500 for im in images)
+    assert "nodal deflections below 0.2 m (10% of its size 2 m)" in text
+    shot = tmp_path / "page.png"
+    subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+                    "--no-first-run", "--disable-background-networking",
+                    "--disable-component-update", "--disable-sync",
+                    f"--user-data-dir={tmp_path / 'profile'}", f"--screenshot={shot}",
+                    "--window-size=1100,2600", (Path(unzipped) / "documentation" /
+                                                "index.html").as_uri()],
+                   capture_output=True, timeout=120, check=True)
+    pixels = np.asarray(Image.open(shot).convert("RGB")).astype(int)
+    assert pixels.shape[:2] == (2600, 1100)
+    blue = np.abs(pixels - [31, 119, 180]).sum(axis=2) < 40      # matplotlib's C0
+    assert blue.sum() > 5000                                       # the figures' lines

@@ -146,7 +146,7 @@ def test_run_command_writes_the_csv_contract(tmp_path):
     t = np.array([float(r[0]) for r in rows[1:]])
     assert t[0] == 0.0 and np.allclose(np.diff(t), 1e-3) and len(t) == 51
     assert (tmp_path / "out" / "pendulum_torque_sensors.png").stat().st_size > 10_000
-    assert (tmp_path / "out" / "pendulum_torque_tip_path.png").exists()
+    assert (tmp_path / "out" / "pendulum_torque_path_tip_x.png").exists()
 
 
 def test_simulate_uses_the_solver_of_the_scene_it_is_given():

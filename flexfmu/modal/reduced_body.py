@@ -162,7 +162,9 @@ def source_hash(model: FEModel, reduction: Reduction) -> str:
     return h.hexdigest()
 
 
-def _node_vectors(model: FEModel, shapes: np.ndarray, components: slice):
+def node_vectors(model: FEModel, shapes: np.ndarray, components: slice) -> np.ndarray:
+    """(N, 3, m): the DOFs ``components`` (translations 0:3 or rotations 3:6) of each node in
+    the columns of ``shapes`` (FE DOF order), zero where a node has no such DOF."""
     out = np.zeros((model.n_nodes, 3, shapes.shape[1]))
     rows = model.dof_table[:, components]
     present = rows >= 0
@@ -207,7 +209,7 @@ def reduce(model: FEModel, reduction: Reduction = Reduction()) -> ReducedBody:
         coords=model.coords, interface_nodes=np.asarray(reduction.interface, dtype=np.int64),
         frequencies_hz=modes.frequencies_hz, stiffness=modes.omega2,
         damping=reduction.damping.matrix(modes.omega2),
-        modes_t=_node_vectors(model, shapes, slice(0, 3)),
-        modes_r=_node_vectors(model, shapes, slice(3, 6)),
+        modes_t=node_vectors(model, shapes, slice(0, 3)),
+        modes_r=node_vectors(model, shapes, slice(3, 6)),
         has_rotation=(model.dof_table[:, 3:] >= 0).any(axis=1), supported=bool(model.fixed.any()),
         invariants=inertia_invariants(model, shapes), stress=stress_shapes(model, shapes))

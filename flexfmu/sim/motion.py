@@ -51,14 +51,28 @@ class Motion:
                    np.concatenate([p.A for p in parts]),
                    [np.concatenate([p.a[b] for p in parts]) for b in range(len(parts[0].a))])
 
-    def node_positions(self, system: System, b: int) -> np.ndarray:
+    def node_positions(self, system: System, b: int, scale: float = 1.0) -> np.ndarray:
         """(k, N, 3) [m]: global positions of flexible body b's FE nodes,
-        r + A (X + Phi a) (linear FFRF: Shabana, Dynamics of Multibody Systems, ch. 5)."""
+        r + A (X + scale Phi a) (linear FFRF: Shabana, Dynamics of Multibody Systems, ch. 5);
+        scale > 1 exaggerates the elastic part, 0 leaves the body undeformed."""
         reduced = system.bodies[b].reduced
-        local = reduced.coords[None] + np.einsum("njm,km->knj", reduced.modes_t, self.a[b])
+        local = reduced.coords[None] + scale * np.einsum("njm,km->knj", reduced.modes_t, self.a[b])
         return self.r[:, b, None, :] + np.einsum("kij,knj->kni", self.A[:, b], local)
 
-    def node_displacements(self, system: System, b: int) -> np.ndarray:
-        """(k, N, 3) [m]: node_positions less those at the first instant."""
-        x = self.node_positions(system, b)
-        return x - x[:1]
+    def rigid_frames(self, plant, scale: float = 1.0) -> dict:
+        """Scene rigid body name -> (positions (k, 3) [m], axes (k, 3, 3), columns the body's
+        axes in global coordinates): the system's rigid bodies, and those lumped into a
+        flexible body, at their node (its translation and small rotation, Phi and Psi; the
+        elastic part times ``scale``)."""
+        system = plant.system
+        frames = {body.name: (self.r[:, b], self.A[:, b]) for b, body in enumerate(system.bodies)
+                  if body.reduced is None}
+        names = [body.name for body in system.bodies]
+        for lump in plant.lumps:
+            b = names.index(lump.flexible)
+            reduced = system.bodies[b].reduced
+            x = self.node_positions(system, b, scale)[:, lump.node]
+            theta = scale * self.a[b] @ reduced.modes_r[lump.node].T          # (k, 3)
+            small = np.eye(3) + np.cross(np.eye(3)[None], theta[:, None, :])  # I + skew(theta)
+            frames[lump.rigid] = (x, np.einsum("kij,kjl->kil", self.A[:, b], small))
+        return frames

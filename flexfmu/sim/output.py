@@ -17,19 +17,26 @@ from ..errors import InputError
 SUFFIXES = (".csv", ".npz")
 
 
-def prepare(folder, stem: str) -> Path:
-    """Create ``folder`` and check that the set can be written there (raises InputError
-    naming ``--out`` and what is in the way)."""
+def check_folder(folder, option: str) -> Path:
+    """Create ``folder`` and check that files can be written there (raises InputError
+    naming the command-line ``option`` and what is in the way)."""
     folder = Path(folder)
     if folder.exists() and not folder.is_dir():
-        raise InputError("is a file, not a folder", field="--out", value=str(folder))
+        raise InputError("is a file, not a folder", field=option, value=str(folder))
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=folder, prefix=f".{stem}.", suffix=".probe"):
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".flexfmu.", suffix=".probe"):
             pass
     except OSError as exc:
-        raise InputError(f"cannot write there ({exc.strerror})", field="--out",
+        raise InputError(f"cannot write there ({exc.strerror})", field=option,
                          value=str(folder)) from None
+    return folder
+
+
+def prepare(folder, stem: str) -> Path:
+    """:func:`check_folder` for ``--out``, and that nothing but files is in the way of the
+    set."""
+    folder = check_folder(folder, "--out")
     for suffix in SUFFIXES:
         target = folder / f"{stem}{suffix}"
         if target.exists() and not target.is_file():
@@ -75,3 +82,33 @@ def write_set(result, folder, stem: str, *, partial: str | None = None) -> tuple
     csv_path, npz_path = (folder / f"{stem}{suffix}" for suffix in SUFFIXES)
     replace_atomically({csv_path: write_csv, npz_path: lambda fh: np.savez(fh, **arrays)})
     return csv_path, npz_path
+
+
+def read_csv(path) -> tuple[np.ndarray, dict]:
+    """(t, name -> values) of a run's CSV as :func:`write_set` writes it (header
+    ``t,<sensors>``, ``#`` lines ignored), checked: a clear error names what is wrong."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("no such file", field="--compare", value=str(path))
+    try:
+        lines = [line for line in path.read_text(encoding="utf-8").splitlines()
+                 if line.strip() and not line.startswith("#")]
+    except UnicodeDecodeError:
+        raise InputError("is not UTF-8 text: not a run's CSV", where=str(path), field="file",
+                         value=path.name) from None
+    header = lines[0].split(",") if lines else []
+    if not header or header[0] != "t" or len(set(header)) != len(header):
+        raise InputError("the first line must be t,<sensor names> (distinct)", where=str(path),
+                         field="header", value=lines[0] if lines else "")
+    try:
+        table = np.array([[float(x) for x in line.split(",")] for line in lines[1:]], float)
+    except ValueError as exc:
+        raise InputError(f"not a number: {exc}", where=str(path), field="rows",
+                         value=None) from None
+    if table.ndim != 2 or table.shape[1] != len(header) or not np.all(np.isfinite(table)):
+        raise InputError(f"needs rows of {len(header)} finite numbers", where=str(path),
+                         field="rows", value=table.shape)
+    if np.any(np.diff(table[:, 0]) <= 0):
+        raise InputError("t must increase from row to row", where=str(path), field="t",
+                         value=None)
+    return table[:, 0], {name: table[:, k] for k, name in enumerate(header) if k}

@@ -90,6 +90,7 @@ class Plant:
     sensor_plans: dict = field(default_factory=dict)   # name -> SensorPlan
     kernel: object = None              # the NativePlant that steps it, or None: Python
     engine: str = ""                   # which steps it (native kernel or Python), and why
+    lumps: tuple = ()                  # compile.Lump: rigid bodies carried by a flexible one
 
     def __post_init__(self):
         if self.integrated is None:
@@ -240,7 +241,7 @@ def build_plant(scene: Scene, *, cache_dir=None, reduced: dict | None = None) ->
     shortcuts += [f"joint {joint.name!r} ({joint.kind.value}) in joint coordinates: "
                   f"{len(joint.equations)} constraint equations gone" for joint, _, _ in tree]
     plant = Plant(scene, system, q0, w0, sensors, dict(scene.inputs), removed,
-                  tuple(shortcuts), bld.scene_bodies, integrated, plans)
+                  tuple(shortcuts), bld.scene_bodies, integrated, plans, lumps=tuple(bld.lumps))
     plant.kernel, plant.engine = choose_kernel(plant)
     return plant
 

@@ -1,0 +1,97 @@
+"""An animation of a run: the bodies in motion, seen along the global axis they move least
+in, the elastic deformation to scale or exaggerated by a stated factor. A GIF (pillow),
+and an MP4 too where ffmpeg is on the PATH."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
+
+from .vtk import mesh_cells  # noqa: E402
+
+FPS = 25              # frames per second of simulated time (the animation runs in real time)
+MAX_FRAMES = 500      # beyond that the animation runs faster than real time
+EDGES = {"line": [(0, 1)], "quad": [(0, 1), (1, 2), (2, 3), (3, 0)], "vertex": []}
+
+
+def _frames(t: np.ndarray) -> np.ndarray:
+    """Sample indices for FPS frames per simulated second, at most MAX_FRAMES."""
+    duration = float(t[-1] - t[0]) if t.size > 1 else 0.0
+    n = int(min(MAX_FRAMES, max(2, round(duration * FPS) + 1)))
+    return np.unique(np.searchsorted(t, np.linspace(t[0], t[-1], n)).clip(0, t.size - 1))
+
+
+def _view(points: np.ndarray, moves: np.ndarray) -> tuple[int, int]:
+    """The two global axes drawn: the one the bodies extend most along, then the one,
+    of the other two, they move most along."""
+    first = int(np.argmax(np.ptp(points.reshape(-1, 3), axis=0)))
+    others = [k for k in range(3) if k != first]
+    second = others[int(np.argmax([np.ptp(moves.reshape(-1, 3)[:, k]) for k in others]))]
+    return tuple(sorted((first, second)))
+
+
+def animate(result, plant, path, scale: float = 1.0) -> list[Path]:
+    """Write ``path`` (.gif) and, with ffmpeg, the same as .mp4; returns the files."""
+    motion, system = result.motion, plant.system
+    keep = _frames(motion.t)
+    shapes = []         # (points (k, N, 3), segments as node index pairs)
+    for b, body in enumerate(system.bodies):
+        if body.reduced is not None:
+            x = motion.node_positions(system, b, scale)[keep]
+            pairs = [(c[i], c[j]) for kind, block in mesh_cells(plant.scene, body.name, x.shape[1])
+                     for c in block for i, j in EDGES[kind]]
+            shapes.append((x, np.array(pairs, int).reshape(-1, 2)))
+    rigid = {name: r[keep] for name, (r, _) in motion.rigid_frames(plant, scale).items()}
+    everything = np.concatenate([x.reshape(-1, 3) for x, _ in shapes] +
+                                [r for r in rigid.values()] + [np.zeros((1, 3))])
+    moves = np.concatenate([(x - x[:1]).reshape(-1, 3) for x, _ in shapes] +
+                           [r - r[:1] for r in rigid.values()] + [np.zeros((1, 3))])
+    i, j = _view(everything, moves)
+    low, high = everything.min(axis=0), everything.max(axis=0)
+    width, height = float(high[i] - low[i]), float(high[j] - low[j])
+    pad = 0.05 * max(width, height, 1e-9)
+    ratio = (height + 2 * pad) / (width + 2 * pad)       # the figure takes the scene's shape
+    fig, ax = plt.subplots(figsize=(6.4, float(np.clip(6.4 * ratio, 1.6, 6.4)) + 1.1))
+    ax.set_xlim(low[i] - pad, high[i] + pad)
+    ax.set_ylim(low[j] - pad, high[j] + pad)
+    ax.set_aspect("equal")
+    ax.set_xlabel(f"{'xyz'[i]} [m]")
+    ax.set_ylabel(f"{'xyz'[j]} [m]")
+    ax.grid(alpha=0.3)
+    ax.plot([0], [0], "k+", ms=10)
+    lines = [ax.add_collection(LineCollection([], lw=2.0, color=f"C{k}"))
+             for k in range(len(shapes))]
+    dots = {name: ax.plot([], [], "o", ms=9, color="0.2", label=name)[0] for name in rigid}
+    clock = ax.text(0.02, 0.95, "", transform=ax.transAxes, fontsize=9, va="top")
+    elastic = "elastic deformation to scale" if scale == 1 else \
+        f"elastic deformation x {scale:g}"
+    ax.set_title(f"{result.name} ({elastic})", fontsize=10)
+    if dots:
+        ax.legend(fontsize=8, loc="upper center")
+
+    def draw(frame):
+        for line, (x, pairs) in zip(lines, shapes):
+            line.set_segments(x[frame][pairs][:, :, [i, j]])
+        for name, dot in dots.items():
+            dot.set_data([rigid[name][frame, i]], [rigid[name][frame, j]])
+        clock.set_text(f"t = {motion.t[keep[frame]]:.3f} s")
+        return [*lines, *dots.values(), clock]
+
+    fig.tight_layout()
+    movie = FuncAnimation(fig, draw, frames=len(keep), blit=True)
+    path = Path(path)
+    files = [path.with_suffix(".gif")]
+    movie.save(files[0], writer=PillowWriter(fps=FPS))
+    if shutil.which("ffmpeg"):
+        files.append(path.with_suffix(".mp4"))
+        movie.save(files[1], writer=FFMpegWriter(fps=FPS))
+    plt.close(fig)
+    return files
