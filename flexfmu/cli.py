@@ -109,6 +109,28 @@ def cmd_run(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    from .study.spec import load_study
+    from .study.sweep import sweep
+    study = load_study(args.study)
+    table, rows = sweep(study, args.out, scheduler=args.scheduler, workers=args.workers,
+                        via=args.via)
+    failed = [r for r in rows if r["error"]]
+    print(f"{study.name}: {len(rows)} runs to {table}" +
+          (f"; {len(failed)} failed (their error is in the table)" if failed else ""))
+    return 0
+
+
+def cmd_tune(args) -> int:
+    from .study.spec import load_study
+    from .study.tune import tune
+    study = load_study(args.study)
+    path, gains, value = tune(study, args.out, scheduler=args.scheduler, workers=args.workers)
+    print(f"{study.name}: {study.tuning.objective} = {value:.6g} at " +
+          ", ".join(f"{k} = {v:.6g}" for k, v in gains.items()) + f"; scenario {path}")
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="flexfmu",
@@ -148,6 +170,31 @@ def parser() -> argparse.ArgumentParser:
                    help="draw a reference run (a CSV as this command writes) over the "
                         "figures, with the difference (implies --plot)")
     r.set_defaults(func=cmd_run)
+    w = sub.add_parser(
+        "sweep", help="run every variant of a study on dask.distributed",
+        description="Run the variants of STUDY (docs/study_format.md) as tasks on a Dask "
+                    "cluster and write DIR/<study>.csv (a row per run: its values, metrics "
+                    "and error), DIR/<study>_summary.png and DIR/<study>_runs.jsonl; run again, "
+                    "it runs only what is missing.")
+    tu = sub.add_parser(
+        "tune", help="the controller gains that minimise a study's objective",
+        description="Differential evolution over the [tune] gains of STUDY, the candidates of "
+                    "each generation run in parallel on a Dask cluster; writes "
+                    "DIR/<scenario>_tuned.toml.")
+    for command in (w, tu):
+        command.add_argument("study", type=Path, help="study file (.toml)")
+        command.add_argument("--out", type=Path, required=True, metavar="DIR",
+                             help="output folder")
+        command.add_argument("--scheduler", metavar="ADDRESS",
+                             help="a running Dask scheduler (default: a local cluster of "
+                                  "processes)")
+        command.add_argument("--workers", type=int, metavar="N",
+                             help="worker processes of the local cluster (default: the cores)")
+    w.add_argument("--via", choices=("process", "fmu"), default="process",
+                   help="run in-process (default) or through the scenario's FMU, built once "
+                        "into DIR (then only controller.* and output.* can vary)")
+    w.set_defaults(func=cmd_sweep)
+    tu.set_defaults(func=cmd_tune)
     return p
 
 

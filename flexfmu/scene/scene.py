@@ -36,13 +36,14 @@ class Scene:
         return [b for b in self.bodies.values() if isinstance(b, RigidBody)]
 
 
-def load_scene(path, *, with_fe: bool = True) -> Scene:
+def load_scene(path, *, with_fe: bool = True, overrides: dict | None = None) -> Scene:
     """Read and validate a scenario file; errors name the file, key and value.
 
     With ``with_fe=False`` flexible bodies are not meshed or reduced (their reduced
-    bodies are given to the plant instead, as in an FMU)."""
+    bodies are given to the plant instead, as in an FMU). ``overrides``: dotted key ->
+    number, the file's values replaced (a study's variant; see ``toml_table.override``)."""
     path = Path(path)
-    root = read_toml(path)
+    root = read_toml(path, overrides)
     head = root.table("scene")
     name = head.name("name", path.stem if NAME.fullmatch(path.stem) else "scene")
     description = head.string("description", "")

@@ -16,9 +16,10 @@ _MISSING = object()
 MAX_SCENARIO_BYTES = 16 * 2**20      # a scenario is text of a few kB; FE data sits beside it
 
 
-def read_toml(path) -> "Table":
+def read_toml(path, overrides: dict | None = None) -> "Table":
     """The root table of a scenario file: UTF-8 text (a leading byte-order mark is allowed),
-    TOML; anything else is an error that says what the file is instead."""
+    TOML; anything else is an error that says what the file is instead. ``overrides``:
+    dotted key -> number, set before the file is read (see :func:`override`)."""
     path = Path(path)
     if path.is_dir():
         raise InputError("is a folder, not a scenario file (.toml)", where=str(path))
@@ -45,7 +46,48 @@ def read_toml(path) -> "Table":
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"not valid TOML ({exc})", where=str(path)) from None
+    for key, value in (overrides or {}).items():
+        override(data, key, value, str(path))
     return Table(data, str(path), "")
+
+
+def override(data: dict, key: str, value, where: str) -> None:
+    """Set the number at dotted ``key`` of a scenario's data to ``value`` (see
+    :func:`number_at`; an integer stays one)."""
+    node, last, old = _number_at(data, key, where)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise InputError("must be a finite number", where=where, field=key, value=value)
+    if isinstance(old, int) and float(value) != int(value):
+        raise InputError(f"must be a whole number (the scenario has {old})", where=where,
+                         field=key, value=value)
+    node[last] = int(value) if isinstance(old, int) else float(value)
+
+
+def number_at(data: dict, key: str, where: str):
+    """The number at dotted ``key`` of a scenario's data: tables by their keys, an array of
+    tables ([[joints]], [[loads]], [[sensors]]) by the entry's name, e.g.
+    ``bodies.tip_mass.mass``, ``controller.kp``, ``loads.motor.signal.value``; an error
+    naming the key unless it exists and holds a number."""
+    return _number_at(data, key, where)[2]
+
+
+def _number_at(data: dict, key: str, where: str):
+    node, parts = data, key.split(".")
+    for depth, part in enumerate(parts[:-1]):
+        if isinstance(node, list):
+            named = [t for t in node if isinstance(t, dict) and t.get("name") == part]
+            node = named[0] if len(named) == 1 else None
+        else:
+            node = node.get(part) if isinstance(node, dict) else None
+        if node is None:
+            raise InputError("no such table in the scenario", where=where,
+                             field=".".join(parts[:depth + 1]), value=value)
+    last = parts[-1]
+    old = node.get(last) if isinstance(node, dict) else None
+    if isinstance(old, bool) or not isinstance(old, (int, float)):
+        raise InputError("is not a number in the scenario: only numbers can vary",
+                         where=where, field=key, value=old)
+    return node, last, old
 
 
 class Table:

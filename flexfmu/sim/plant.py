@@ -117,15 +117,8 @@ class _Builder:
         self.scene = scene
         self.reduced = {}
         for spec in scene.flexible_bodies:
-            try:
-                body = reduced.get(spec.name) if spec.model is None else \
-                    reduce_cached(_check_supports(scene, spec), spec.reduction, cache_dir=cache_dir)
-            except InputError as exc:
-                if exc.where:
-                    raise
-                raise InputError(exc.reason, where=scene.file,
-                                 field=f"bodies.{spec.name}.modes.{exc.field}".rstrip("."),
-                                 value=exc.value) from None
+            body = reduced.get(spec.name) if spec.model is None else \
+                reduce_body(scene, spec, cache_dir)
             if body is None:
                 raise InputError("no reduced body given for this flexible body",
                                  where=scene.file, field=f"bodies.{spec.name}", value=None)
@@ -179,6 +172,19 @@ class _Builder:
                 return k
         self.markers.append(new)
         return len(self.markers) - 1
+
+
+def reduce_body(scene: Scene, spec: FlexibleBody, cache_dir=None):
+    """The ReducedBody of flexible body ``spec`` of ``scene`` (cached on disk); errors
+    name the scene's key."""
+    try:
+        return reduce_cached(_check_supports(scene, spec), spec.reduction, cache_dir=cache_dir)
+    except InputError as exc:
+        if exc.where:
+            raise
+        raise InputError(exc.reason, where=scene.file,
+                         field=f"bodies.{spec.name}.modes.{exc.field}".rstrip("."),
+                         value=exc.value) from None
 
 
 def _check_supports(scene: Scene, spec: FlexibleBody):
