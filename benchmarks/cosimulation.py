@@ -33,7 +33,7 @@ from flexfmu.scene import load_scene  # noqa: E402
 from flexfmu.sim.run import simulate  # noqa: E402
 from fmu_build.build import build_fmu  # noqa: E402
 
-REPEATS = 3
+REPEATS = 7                   # best of: this machine's timings vary by tens of per cent
 
 
 def best_of(fn, *args) -> float:
