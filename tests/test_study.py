@@ -234,3 +234,39 @@ torque_peak = {{ sensor = "motor_torque", kind = "peak" }}
                     .replace("min = 800.0, max = 2000.0", "min = 40.0, max = 60.0"))
     with pytest.raises(InputError, match="only the controller and the output can vary"):
         sweep(load_study(path), tmp_path / "fmu2", workers=1, via="fmu", progress=False)
+
+
+def test_a_worker_reuses_a_plant_for_other_gains_and_keeps_histories(tmp_path):
+    """Two variants that differ only in the controller's gains share one built plant (the
+    kernel's controller replaced), with the numbers of plants built afresh; histories=true
+    keeps each run's sensors."""
+    from flexfmu.study import sweep as engine
+    from flexfmu.sim.plant import build_plant
+    scenario = ROOT / "scenarios" / "pendulum_pid.toml"
+    base = load_scene(scenario)
+    reduced = {name: body for name, body in build_plant(base).scene_bodies.items()}
+    engine._plants.clear()
+    first = {"output.end_time": 0.5, "controller.kp": 4000.0}
+    second = {"output.end_time": 0.5, "controller.kp": 8000.0}
+    scene_a, plant_a = engine._plant(scenario, first, reduced)
+    scene_b, plant_b = engine._plant(scenario, second, reduced)
+    assert len(engine._plants) == 1 and plant_b.system is plant_a.system
+    for values, scene, plant in ((first, scene_a, plant_a), (second, scene_b, plant_b)):
+        fresh = simulate(load_scene(scenario, overrides=values))
+        assert np.array_equal(simulate(scene, plant=plant).values["tip_y"],
+                              fresh.values["tip_y"])
+    path = tmp_path / "h.toml"
+    path.write_text(f"""[study]
+scenario = "{scenario}"
+[parameters]
+"controller.kp" = [4000.0, 8000.0]
+[fixed]
+"output.end_time" = 0.5
+[metrics]
+tip_final = {{ sensor = "tip_y", kind = "final" }}
+[output]
+histories = true
+""")
+    _, rows = sweep(load_study(path), tmp_path / "out", workers=1, progress=False)
+    saved = np.load(tmp_path / "out" / "h_histories" / "run_00001.npz")
+    assert saved["sensor_tip_y"][-1] == rows[1]["tip_final"] and saved["t"][-1] == 0.5
