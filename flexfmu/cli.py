@@ -10,6 +10,8 @@ import sys
 import warnings
 from pathlib import Path
 
+import numpy as np
+
 from . import __version__
 from .errors import FlexfmuError, InputError
 from .fe.readers import read_full
@@ -131,6 +133,34 @@ def cmd_tune(args) -> int:
     return 0
 
 
+def _assignments(items) -> dict:
+    """NAME=VALUE pairs of the command line as numbers."""
+    out = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        try:
+            number = float(value)
+        except ValueError:
+            number = None
+        if not sep or number is None or not math.isfinite(number):
+            raise InputError("must be NAME=NUMBER", field="--inputs", value=item)
+        out[name] = number
+    return out
+
+
+def cmd_linearize(args) -> int:
+    from .sim.linearize import linearize
+    model = linearize(load_scene(args.scenario), _assignments(args.inputs), args.at)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    path = model.save(args.out)
+    poles = np.linalg.eigvals(model.A)
+    print(f"{path}: {len(model.states)} states, {len(model.inputs)} inputs, "
+          f"{len(model.outputs)} outputs; poles up to {np.abs(poles).max() / 2 / np.pi:.4g} Hz, "
+          f"{int(np.sum(np.abs(poles) < 1e-6))} at zero, {int(np.sum(poles.real > 1e-9))} "
+          "unstable")
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="flexfmu",
@@ -190,6 +220,20 @@ def parser() -> argparse.ArgumentParser:
                                   "processes)")
         command.add_argument("--workers", type=int, metavar="N",
                              help="worker processes of the local cluster (default: the cores)")
+    lin = sub.add_parser(
+        "linearize", help="the plant linearized about an operating point (A, B, C, D)",
+        description="The open-loop plant of SCENARIO (its controller left out) linearized in "
+                    "minimal coordinates about its static equilibrium under the inputs, or its "
+                    "initial state: x' = A x + B u, y = C x + D u with the scene's inputs and "
+                    "sensors, written as .npz or MATLAB .mat (ss(A, B, C, D)).")
+    lin.add_argument("scenario", help="scenario file (.toml)")
+    lin.add_argument("--at", choices=("static", "initial"), default="static",
+                     help="the operating point (default: static equilibrium)")
+    lin.add_argument("--inputs", nargs="*", metavar="NAME=VALUE",
+                     help="input values at the operating point (default: the scene's)")
+    lin.add_argument("--out", type=Path, required=True, metavar="FILE",
+                     help="the model: FILE.npz or FILE.mat")
+    lin.set_defaults(func=cmd_linearize)
     w.add_argument("--via", choices=("process", "fmu"), default="process",
                    help="run in-process (default) or through the scenario's FMU, built once "
                         "into DIR (then only controller.* and output.* can vary)")
