@@ -248,8 +248,8 @@ def test_a_worker_reuses_a_plant_for_other_gains_and_keeps_histories(tmp_path):
     engine._plants.clear()
     first = {"output.end_time": 0.5, "controller.kp": 4000.0}
     second = {"output.end_time": 0.5, "controller.kp": 8000.0}
-    scene_a, plant_a = engine._plant(scenario, first, reduced)
-    scene_b, plant_b = engine._plant(scenario, second, reduced)
+    scene_a, plant_a = engine.plant_for(scenario, first, reduced)
+    scene_b, plant_b = engine.plant_for(scenario, second, reduced)
     assert len(engine._plants) == 1 and plant_b.system is plant_a.system
     for values, scene, plant in ((first, scene_a, plant_a), (second, scene_b, plant_b)):
         fresh = simulate(load_scene(scenario, overrides=values))

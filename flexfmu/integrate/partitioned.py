@@ -82,11 +82,11 @@ class PartitionedODE:
             # re-base only short of t_end: a fresh solver has no dense output to sample
             # there; the next call checks again after its first step
             if self.solver.t < t_end and self._needs_rebase():
-                _, q, w = self._full_state(self.solver.y, self.solver.t)
+                _, q, w = self.full_state(self.solver.y, self.solver.t)
                 self._restart(self.solver.t, q, w)
                 self.n_rebase += 1
         y = self.solver.dense_output()(t_end) if self.solver.t != t_end else self.solver.y
-        _, self.q, self.w = self._full_state(y, t_end)
+        _, self.q, self.w = self.full_state(y, t_end)
         self._t = t_end
         phi, _ = self.system.constraints(self.q, t=t_end, inputs=self.inputs)
         self.max_drift = max(self.max_drift, float(np.abs(phi).max()) if phi.size else 0.0)
@@ -108,7 +108,7 @@ class PartitionedODE:
         self.q, self.w, self._t = q.copy(), w.copy(), t
         self._inputs_at_start = dict(self.inputs)
         y0 = np.concatenate([np.zeros(self.ind.size), w[self.ind]])
-        self.solver = METHODS[self.method](self._rhs, t, y0, np.inf, rtol=self.rtol,
+        self.solver = METHODS[self.method](self.rhs, t, y0, np.inf, rtol=self.rtol,
                                            atol=self.atol, max_step=self.max_step)
 
     def _needs_rebase(self) -> bool:
@@ -150,7 +150,7 @@ class PartitionedODE:
         self._x_dep = x[self.dep]
         return x
 
-    def _full_state(self, y, t):
+    def full_state(self, y, t):
         """(x, q, w) of the ODE state y at time t (Phi_q w = -Phi_t)."""
         k = self.ind.size
         x = self._x_full(y[:k], t)
@@ -163,11 +163,13 @@ class PartitionedODE:
             w[self.dep] = -np.linalg.solve(J[:, self.dep], J[:, self.ind] @ w[self.ind] + phi_t)
         return x, q, w
 
-    def _rhs(self, t, y):
+    def rhs(self, t, y):
+        """The ODE's right-hand side at the state y = [x_I, w_I] (scipy's and the
+        linearization's)."""
         self.n_rhs += 1
         sys_ = self.system
         try:
-            x, q, w = self._full_state(y, t)
+            x, q, w = self.full_state(y, t)
         except SolverError:
             # a trial stage the constraints cannot reach: NaN rejects the step (its error
             # norm is not below 1), and scipy retries it shorter

@@ -110,10 +110,10 @@ def linearize(scene: Scene, inputs: dict | None = None, at: str = "static") -> L
 
     def rhs(y, u):
         ode.inputs = dict(zip(names, u))
-        return ode._rhs(0.0, y)
+        return ode.rhs(0.0, y)
 
     def outputs(y, u):
-        _, q, w = ode._full_state(y, 0.0)
+        _, q, w = ode.full_state(y, 0.0)
         measured = plant.measure(q, w, dict(zip(names, u)))
         return np.array([measured[s.name] for s in scene.sensors])
 

@@ -78,7 +78,7 @@ def reduce_variants(study, variants: list, cache_dir=None) -> tuple[dict, list]:
 _plants: dict = {}    # this process's plants: structure -> Plant (a worker's reuse)
 
 
-def _plant(scenario, variant: dict, reduced: dict):
+def plant_for(scenario, variant: dict, reduced: dict):
     """A plant for the variant: one built before for the same scenario and values except
     the controller's, with the kernel's controller taken from this variant, or a new one."""
     scene = load_scene(scenario, with_fe=False, overrides=variant)
@@ -103,7 +103,7 @@ def run_variant(study, variant: dict, reduced: dict, references: dict, run: int,
     row = {"run": run, "key": key, **variant, "error": ""}
     try:
         if fmu is None:
-            scene, plant = _plant(study.scenario, study.values(variant), reduced)
+            scene, plant = plant_for(study.scenario, study.values(variant), reduced)
             result = simulate(scene, plant=plant)
             t, values = result.t, result.values
         else:
@@ -134,6 +134,14 @@ def open_client(scheduler: str | None, workers: int | None):
     n = workers or os.cpu_count() or 1
     return Client(LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                dashboard_address=None))
+
+
+def close_client(client) -> None:
+    """Close the client and the LocalCluster it started, if it did."""
+    client.close()
+    cluster = getattr(client, "cluster", None)
+    if cluster is not None:
+        cluster.close()
 
 
 def _done(runs_file: Path) -> dict:
@@ -189,10 +197,7 @@ def sweep(study, out, *, scheduler: str | None = None, workers: int | None = Non
                        for k, mine in zip(todo, names)]
             _collect(client, futures, runs_file, done, progress)
         finally:
-            client.close()
-            cluster = getattr(client, "cluster", None)
-            if cluster is not None:
-                cluster.close()
+            close_client(client)
     rows = [done[key] for key in keys]
     return write_table(study, out, rows), rows
 

@@ -15,7 +15,7 @@ from ..scene import load_scene
 from ..sim.output import check_folder
 from ..sim.run import simulate
 from .metrics import evaluate, reference_runs
-from .sweep import _plant, open_client, reduce_variants
+from .sweep import close_client, open_client, plant_for, reduce_variants
 
 
 class Objective:
@@ -31,7 +31,7 @@ class Objective:
         total = 0.0
         for variant, reduced in zip(self.study.variants, self.reduced):
             try:
-                scene, plant = _plant(self.study.scenario,
+                scene, plant = plant_for(self.study.scenario,
                                       {**self.study.values(variant), **gains}, reduced)
                 r = simulate(scene, plant=plant)
             except Exception:  # noqa: BLE001 - gains the plant cannot run with are a bad candidate
@@ -82,10 +82,7 @@ def tune(study, out, *, scheduler: str | None = None, workers: int | None = None
                                        seed=tuning.seed, workers=evaluate_all,
                                        updating="deferred", polish=True, tol=1e-8)
     finally:
-        client.close()
-        cluster = getattr(client, "cluster", None)
-        if cluster is not None:
-            cluster.close()
+        close_client(client)
     gains = dict(zip(tuning.gains, map(float, found.x)))
     path = out / f"{Path(study.scenario).stem}_tuned.toml"
     path.write_text(tuned_scenario(Path(study.scenario), gains))
