@@ -6,10 +6,15 @@ damping beta EI, beta EA), the 50 kg tip as a point mass on the end node, the
 revolute joint as the root node's position held, and integrates with its generalized-alpha
 (rho_inf = 0.8, as the scene; its default step reduction where Newton fails). P3's PID
 runs in a pre-step function every 1 ms (zero-order hold), as in flexfmu, whose plant is
-built once and not timed (the reduction is a pre-processing step, like an FMU's). Each tool's error is measured against its own converged run (finer
-step, and for Exudyn more elements), because the two models differ at the 1e-5 m level
-(rotary inertia, ANCF's geometrically exact strain against linear FFRF); that difference is
-reported too. Wall times are medians of 3.
+built once and not timed (the reduction is a pre-processing step, like an FMU's). Each
+tool's error is measured against its own converged run (a finer step and a richer model:
+Exudyn with 32 elements, flexfmu with 14 Craig-Bampton modes), because the two models
+differ at the 1e-5 m level (rotary inertia, ANCF's geometrically exact strain against
+linear FFRF); that difference is reported too. Each tool runs a coarser model as well
+(Exudyn 8 and 16 elements; flexfmu the scene's 10 modes and 3 fixed-interface modes of the
+root interface alone), and the cheapest run within the target is compared, where its model
+stays within it at every finer step it was run at (an error a coarse step happens to cancel
+does not count). Wall times are medians of 3.
 
     python -m benchmarks.exudyn_peer [--out benchmarks/results]
 """
@@ -18,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import tempfile
 import time
 import warnings
 from dataclasses import replace
@@ -111,6 +117,28 @@ def flexfmu_pendulum(scene, plant, h: float, end_time: float):
     return r.t, r.values["tip_x"], r.values["tip_y"]
 
 
+# flexfmu's models of scene P: the scene's own (root and tip interfaces, 4 fixed-interface
+# modes: 10 modes), a coarser one (root interface only, 3 fixed-interface modes), and the
+# converged reference (root and tip interfaces, 8 fixed-interface modes: 14 modes), as
+# Exudyn's runs take 8 or 16 elements against its 32
+MODELS = {"FFRF, 10 CB modes (root and tip interfaces), tip lumped": None,
+          "FFRF, 3 fixed-interface modes (root interface), tip lumped": (["start"], 3)}
+REFERENCE_MODEL = (["start", "end"], 8)
+
+
+def scene_with_modes(file: str, model, folder: Path):
+    """Scene ``file`` with its pendulum reduced to ``model`` (interface nodes, fixed-
+    interface mode count), or as it is (None)."""
+    if model is None:
+        return load_scene(SCENES / file)
+    interface, count = model
+    text = (SCENES / file).read_text().replace(
+        'interface = ["start", "end"]', "interface = [" + ", ".join(f'"{n}"' for n in interface) + "]")
+    path = folder / file
+    path.write_text(text)
+    return load_scene(path, overrides={"bodies.pendulum.modes.count": count})
+
+
 def timed(fn, *args):
     walls, out = [], None
     for _ in range(3):
@@ -134,20 +162,25 @@ def main(argv=None):
     args = p.parse_args(argv)
     warnings.simplefilter("ignore", DeprecationWarning)   # Exudyn's renamed helpers
     rows, notes = [], []
+    folder = Path(tempfile.mkdtemp())
     for case, file, end, pid in (("P1", "pendulum_free.toml", 3.0, False),
                                  ("P3", "pendulum_pid.toml", 10.0, True)):
-        scene = load_scene(SCENES / file)
-        plants = {kernel: build_plant(replace(scene, solver=replace(scene.solver, kernel=kernel)))
-                  for kernel in ("native", "python")}
-        ref_flex = flexfmu_pendulum(scene, plants["native"], 1.25e-4, end)
+        reference = scene_with_modes(file, REFERENCE_MODEL, folder)
+        ref_flex = flexfmu_pendulum(reference, build_plant(reference), 1.25e-4, end)
         ref_exu = exudyn_pendulum(32, 2.5e-5, end, pid)
         notes.append(f"{case}: converged flexfmu and Exudyn models differ by "
                      f"{deviation(ref_flex, ref_exu):.3g} m")
-        for kernel, plant in plants.items():
-            for h in ((4e-3, 2e-3, 1e-3) if case == "P1" else (1e-3,)):
-                wall, run = timed(flexfmu_pendulum, scene, plant, h, end)
-                rows.append((case, f"flexfmu-{kernel}", "FFRF, 10 CB modes, tip lumped", h,
-                             wall, deviation(run, ref_flex)))
+        for name, model in MODELS.items():
+            scene = scene_with_modes(file, model, folder)
+            kernels = ("native", "python") if model is None else ("native",)
+            for kernel in kernels:
+                plant = build_plant(replace(scene, solver=replace(scene.solver, kernel=kernel)))
+                steps = (4e-3, 2e-3, 1e-3) if case == "P1" else \
+                    ((1e-3, 5e-4, 2.5e-4) if kernel == "native" else (1e-3,))
+                for h in steps:
+                    wall, run = timed(flexfmu_pendulum, scene, plant, h, end)
+                    rows.append((case, f"flexfmu-{kernel}", name, h, wall,
+                                 deviation(run, ref_flex)))
         for elements, h in ((8, 1e-4), (8, 2e-4), (16, 1e-4)):
             model = f"ANCF Cable2D, {elements} elements"
             try:
@@ -157,8 +190,11 @@ def main(argv=None):
                 continue
             rows.append((case, "exudyn", model, h, wall, deviation(run, ref_exu)))
         for r in (r for r in rows if r[0] == case):
-            print(f"{r[0]} {r[1]:15s} {r[2]:32s} h = {r[3]:g} s: {r[4]:.4f} s, error {r[5]:.3g} m")
-        ok = [r for r in rows if r[0] == case and r[5] <= TARGET]
+            print(f"{r[0]} {r[1]:15s} {r[2]:58s} h = {r[3]:g} s: {r[4]:.4f} s, error {r[5]:.3g} m")
+        # within the target, and so at every finer step of the same model: an error that
+        # a coarse step happens to cancel does not qualify a model that misses the target
+        ok = [r for r in rows if r[0] == case and all(
+            o[5] <= TARGET for o in rows if o[:3] == r[:3] and o[3] <= r[3])]
         best = {tool: min((r for r in ok if r[1] == tool), key=lambda r: r[4], default=None)
                 for tool in ("flexfmu-native", "flexfmu-python", "exudyn")}
         exu = best["exudyn"]
