@@ -33,13 +33,18 @@ from flexfmu.scene import load_scene  # noqa: E402
 from flexfmu.sim.run import simulate  # noqa: E402
 from fmu_build.build import build_fmu  # noqa: E402
 
-REPEATS = 7                   # best of: this machine's timings vary by tens of per cent
+from .models import MODELS, scenario_with_modes  # noqa: E402
+
+COARSE = "FFRF, 3 fixed-interface modes (root interface), tip lumped"
+
+REPEATS = 15                  # best of, for the runs of 0.1 s or less: this machine's
+                              # timings vary by tens of per cent from run to run
 
 
-def best_of(fn, *args) -> float:
-    """The shortest of REPEATS wall times [s] (the machine's noise only adds)."""
+def best_of(fn, *args, repeats: int = REPEATS) -> float:
+    """The shortest of ``repeats`` wall times [s] (the machine's noise only adds)."""
     walls = []
-    for _ in range(REPEATS):
+    for _ in range(repeats):
         t0 = time.perf_counter()
         fn(*args)
         walls.append(time.perf_counter() - t0)
@@ -109,7 +114,9 @@ def main(argv=None):
     rows = []
     for kernel in ("native", "python"):
         variant = replace(scene, solver=replace(scene.solver, kernel=kernel))
-        rows.append((f"in_process_{kernel}", best_of(simulate, variant), "PID in the plant"))
+        rows.append((f"in_process_{kernel}",
+                     best_of(simulate, variant, repeats=REPEATS if kernel == "native" else 3),
+                     "PID in the plant"))
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         for runtime in ("native", "python"):
@@ -128,6 +135,12 @@ def main(argv=None):
             if runtime == "native":
                 rows.append(("fmu_native_c_host", c_host(unzipped, args.end, tmp),
                              "PID in C; instantiation to free, as the host times it"))
+        coarse = scenario_with_modes("pendulum_free.toml", MODELS[COARSE], tmp)
+        fmu = build_fmu(coarse, tmp / "coarse.fmu")
+        rows.append(("fmu_native_c_host_3_modes",
+                     c_host(extract(str(fmu), unzipdir=str(tmp / "coarse")), args.end, tmp),
+                     "the same for the plant of 3 fixed-interface modes (2.1e-5 m of the "
+                     "converged model, benchmarks.exudyn_peer)"))
         if args.feedthrough:
             unzipped = extract(args.feedthrough, unzipdir=str(tmp / "feedthrough"))
             rows.append(("feedthrough_fmpy_floor", best_of(feedthrough_loop, unzipped, args.end),

@@ -35,8 +35,9 @@ from flexfmu.scene import load_scene
 from flexfmu.sim.plant import build_plant
 from flexfmu.sim.run import simulate
 
+from .models import MODELS, REFERENCE_MODEL, scenario_with_modes
+
 ROOT = Path(__file__).resolve().parents[1]
-SCENES = ROOT / "scenarios"
 E, RHO, AREA, IZ, L, TIP = 207e9, 7700.0, 0.1 * 0.01, 0.01 * 0.1 ** 3 / 12, 2.0, 50.0
 BETA = 1e-3                       # s: the scene's stiffness-proportional damping D = beta K
 PID = dict(reference=0.05, period=1e-3, kp=5000.0, ki=7000.0, kd=1300.0)
@@ -117,28 +118,6 @@ def flexfmu_pendulum(scene, plant, h: float, end_time: float):
     return r.t, r.values["tip_x"], r.values["tip_y"]
 
 
-# flexfmu's models of scene P: the scene's own (root and tip interfaces, 4 fixed-interface
-# modes: 10 modes), a coarser one (root interface only, 3 fixed-interface modes), and the
-# converged reference (root and tip interfaces, 8 fixed-interface modes: 14 modes), as
-# Exudyn's runs take 8 or 16 elements against its 32
-MODELS = {"FFRF, 10 CB modes (root and tip interfaces), tip lumped": None,
-          "FFRF, 3 fixed-interface modes (root interface), tip lumped": (["start"], 3)}
-REFERENCE_MODEL = (["start", "end"], 8)
-
-
-def scene_with_modes(file: str, model, folder: Path):
-    """Scene ``file`` with its pendulum reduced to ``model`` (interface nodes, fixed-
-    interface mode count), or as it is (None)."""
-    if model is None:
-        return load_scene(SCENES / file)
-    interface, count = model
-    text = (SCENES / file).read_text().replace(
-        'interface = ["start", "end"]', "interface = [" + ", ".join(f'"{n}"' for n in interface) + "]")
-    path = folder / file
-    path.write_text(text)
-    return load_scene(path, overrides={"bodies.pendulum.modes.count": count})
-
-
 def timed(fn, *args):
     walls, out = [], None
     for _ in range(3):
@@ -165,13 +144,13 @@ def main(argv=None):
     folder = Path(tempfile.mkdtemp())
     for case, file, end, pid in (("P1", "pendulum_free.toml", 3.0, False),
                                  ("P3", "pendulum_pid.toml", 10.0, True)):
-        reference = scene_with_modes(file, REFERENCE_MODEL, folder)
+        reference = load_scene(scenario_with_modes(file, REFERENCE_MODEL, folder))
         ref_flex = flexfmu_pendulum(reference, build_plant(reference), 1.25e-4, end)
         ref_exu = exudyn_pendulum(32, 2.5e-5, end, pid)
         notes.append(f"{case}: converged flexfmu and Exudyn models differ by "
                      f"{deviation(ref_flex, ref_exu):.3g} m")
         for name, model in MODELS.items():
-            scene = scene_with_modes(file, model, folder)
+            scene = load_scene(scenario_with_modes(file, model, folder))
             kernels = ("native", "python") if model is None else ("native",)
             for kernel in kernels:
                 plant = build_plant(replace(scene, solver=replace(scene.solver, kernel=kernel)))
