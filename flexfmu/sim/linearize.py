@@ -87,8 +87,9 @@ def _coordinate_names(system) -> list:
 
 def linearize(scene: Scene, inputs: dict | None = None, at: str = "static") -> LinearModel:
     """The open-loop plant of ``scene`` linearized about its static equilibrium (``at``
-    "static") or its initial state ("initial") under the scene's inputs updated by
-    ``inputs``."""
+    "static") or its initial state ("initial": where that is not an equilibrium, the
+    Jacobians there, about which x' = f(x0, u0) + A dx + B du) under the scene's inputs
+    updated by ``inputs``."""
     if at not in ("static", "initial"):
         raise InputError('must be "static" or "initial"', field="--at", value=at)
     inputs = {**scene.inputs, **(inputs or {})}
@@ -106,22 +107,22 @@ def linearize(scene: Scene, inputs: dict | None = None, at: str = "static") -> L
         q_star, w_star = plant.q0, plant.w0
     ode = PartitionedODE(system, q_star, w_star, inputs=inputs)
     k = ode.ind.size
-    names = [u for u in inputs]
+    names = list(inputs)
 
     def rhs(y, u):
         ode.inputs = dict(zip(names, u))
         return ode.rhs(0.0, y)
 
     def outputs(y, u):
+        ode.inputs = dict(zip(names, u))
         _, q, w = ode.full_state(y, 0.0)
-        measured = plant.measure(q, w, dict(zip(names, u)))
+        measured = plant.measure(q, w, ode.inputs)
         return np.array([measured[s.name] for s in scene.sensors])
 
     y0 = np.concatenate([np.zeros(k), w_star[ode.ind]])
     u0 = np.array([inputs[u] for u in names], float)
     A, C = (_jacobian(f, y0, u0, 0) for f in (rhs, outputs))
     B, D = (_jacobian(f, y0, u0, 1) for f in (rhs, outputs))
-    ode.inputs = dict(inputs)
     coordinates = _coordinate_names(system)
     positions = [coordinates[i] for i in ode.ind]
     units_in, units_out = input_units(scene), sensor_units(scene)
