@@ -223,12 +223,14 @@ def parser() -> argparse.ArgumentParser:
     lin = sub.add_parser(
         "linearize", help="the plant linearized about an operating point (A, B, C, D)",
         description="The open-loop plant of SCENARIO (its controller left out) linearized in "
-                    "minimal coordinates about its static equilibrium under the inputs, or its "
-                    "initial state: x' = A x + B u, y = C x + D u with the scene's inputs and "
+                    "minimal coordinates about its static equilibrium under the inputs, its "
+                    "initial state or the state its run reaches at a time: x' = A x + B u, "
+                    "y = C x + D u with the scene's inputs and "
                     "sensors, written as .npz or MATLAB .mat (ss(A, B, C, D)).")
     lin.add_argument("scenario", help="scenario file (.toml)")
-    lin.add_argument("--at", choices=("static", "initial"), default="static",
-                     help="the operating point (default: static equilibrium)")
+    lin.add_argument("--at", default="static", metavar="static|initial|t=T",
+                     help="the operating point: the static equilibrium (default), the initial "
+                          "state, or the state the scene's run reaches at T seconds")
     lin.add_argument("--inputs", nargs="*", metavar="NAME=VALUE",
                      help="input values at the operating point (default: the scene's)")
     lin.add_argument("--out", type=Path, required=True, metavar="FILE",

@@ -155,3 +155,21 @@ def test_the_pid_loop_closed_on_the_linear_model(p3):
     linear, nonlinear = np.array(linear), np.array(nonlinear)
     assert abs(nonlinear[-1] - (y_star + 1e-3)) < 1e-4          # the loop holds the new height
     assert np.abs(linear - nonlinear).max() < 0.02 * 1e-3
+
+
+def test_about_the_state_a_run_reaches(p3, tmp_path, capsys):
+    """--at t=10: P3's run has settled by then (the PID's torque 1131.716 N m, the tip at
+    0.05 m), so the model about that state is the static one at that torque: the same
+    flexible frequencies to 1e-6 and the same unstable pole to 2 %. A time that is not a
+    number is refused."""
+    at_run = linearize(p3, at="t=10")
+    assert at_run.u0[0] == pytest.approx(1131.716, abs=1e-3)
+    assert at_run.y0[1] == pytest.approx(0.05, abs=1e-9)
+    static = linearize(p3, {"motor_torque": float(at_run.u0[0])})
+    flexible = slice(1, 6)
+    assert np.abs(frequencies(at_run)[flexible] / frequencies(static)[flexible] - 1).max() < 1e-6
+    unstable = [max(np.linalg.eigvals(m.A).real) for m in (at_run, static)]
+    assert unstable[0] == pytest.approx(unstable[1], rel=2e-2)
+    assert main(["linearize", str(SCENARIOS / "pendulum_pid.toml"), "--at", "t=soon", "--out",
+                 str(tmp_path / "x.npz")]) == 2
+    assert 'must be "static", "initial" or "t=T"' in capsys.readouterr().err

@@ -180,6 +180,11 @@ class NativeInstance:
         failure = self.lib.fx_message(self._handle).decode() if status else None
         return values[:k], residuals[:k], positions[:k], failure
 
+    def velocities(self) -> np.ndarray:
+        """The velocities of all bodies now (the state vector's w, after t, h and q)."""
+        start = 2 + self.plant.n_positions
+        return self.get_state()[start:start + self.plant.n_coordinates]
+
     def positions(self) -> np.ndarray:
         """The positions now: per body r (3) [m], A (3 x 3, row by row), a (m)."""
         out = np.zeros(self.plant.n_positions)

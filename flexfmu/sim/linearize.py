@@ -6,8 +6,8 @@ Haug 1982; flexfmu.integrate.partitioned): the velocity coordinates that QR with
 pivoting of Phi_q leaves independent, with their position increments, so the constraints
 are eliminated and the model has no spurious zero eigenvalues. x = [x_I, w_I]; the
 Jacobians are central differences of the partitioned ODE and of the sensors. The operating
-point is the static equilibrium under the given inputs (velocities zero), or the scene's
-initial state. The scene's controller is left out: the input it drives stays an input (the
+point is the static equilibrium under the given inputs (velocities zero), the scene's
+initial state, or the state a run of the scene reaches at a time T. The scene's controller is left out: the input it drives stays an input (the
 open-loop plant).
 """
 
@@ -24,6 +24,7 @@ from ..integrate.static import static_equilibrium
 from ..scene import Scene
 from ..scene.units import input_units, sensor_units
 from .plant import build_plant
+from .run import simulate
 
 STEP = 1e-6           # central-difference step on positions [m, rad, modal], velocities, inputs
 AXES = ("x", "y", "z")
@@ -85,13 +86,31 @@ def _coordinate_names(system) -> list:
     return out
 
 
+def operating_time(at: str) -> float | None:
+    """T of ``at`` = "t=T" [s] (None for "static" and "initial"); an error otherwise."""
+    if at in ("static", "initial"):
+        return None
+    try:
+        t = float(at.removeprefix("t=")) if at.startswith("t=") else None
+    except ValueError:
+        t = None
+    if t is None or not (np.isfinite(t) and t > 0):
+        raise InputError('must be "static", "initial" or "t=T" with T > 0 [s]', field="--at",
+                         value=at)
+    return t
+
+
 def linearize(scene: Scene, inputs: dict | None = None, at: str = "static") -> LinearModel:
     """The open-loop plant of ``scene`` linearized about its static equilibrium (``at``
-    "static") or its initial state ("initial": where that is not an equilibrium, the
-    Jacobians there, about which x' = f(x0, u0) + A dx + B du) under the scene's inputs
-    updated by ``inputs``."""
-    if at not in ("static", "initial"):
-        raise InputError('must be "static" or "initial"', field="--at", value=at)
+    "static"), its initial state ("initial") or the state its run (with its controller)
+    reaches at time T ("t=T"), under the inputs there updated by ``inputs``. Away from an
+    equilibrium A and B are the Jacobians at that state, about which
+    x' = f(x0, u0) + A dx + B du."""
+    t_run = operating_time(at)
+    if t_run is not None:
+        out = replace(scene.output, end_time=t_run, interval=min(scene.output.interval, t_run))
+        final = simulate(replace(scene, output=out)).final
+        scene = replace(scene, inputs=final.inputs)
     inputs = {**scene.inputs, **(inputs or {})}
     unknown = sorted(set(inputs) - set(scene.inputs))
     if unknown:
@@ -103,8 +122,10 @@ def linearize(scene: Scene, inputs: dict | None = None, at: str = "static") -> L
     system = plant.system
     if at == "static":
         q_star, w_star = static_equilibrium(system, plant.q0, inputs=inputs)[0], np.zeros(system.n)
-    else:
+    elif at == "initial":
         q_star, w_star = plant.q0, plant.w0
+    else:
+        q_star, w_star = final.q, final.w
     ode = PartitionedODE(system, q_star, w_star, inputs=inputs)
     k = ode.ind.size
     names = list(inputs)

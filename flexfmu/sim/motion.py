@@ -51,6 +51,10 @@ class Motion:
                    np.concatenate([p.A for p in parts]),
                    [np.concatenate([p.a[b] for p in parts]) for b in range(len(parts[0].a))])
 
+    def configuration(self, k: int) -> Configuration:
+        """The positions at instant k."""
+        return Configuration(self.r[k].copy(), self.A[k].copy(), [a[k].copy() for a in self.a])
+
     def node_positions(self, system: System, b: int, scale: float = 1.0) -> np.ndarray:
         """(k, N, 3) [m]: global positions of flexible body b's FE nodes,
         r + A (X + scale Phi a) (linear FFRF: Shabana, Dynamics of Multibody Systems, ch. 5);

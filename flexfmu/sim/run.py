@@ -12,6 +12,7 @@ from ..errors import InputError, SolverError
 from ..integrate.generalized_alpha import GeneralizedAlpha
 from ..integrate.modal_exact import ModalExact
 from ..integrate.partitioned import PartitionedODE
+from ..mbs.system import Configuration
 from ..native.binding import EVENT_CONTROL, EVENT_RECORD
 from ..scene import Scene
 from .compile import choose_method
@@ -24,8 +25,9 @@ from .watch import DeformationWatch
 @dataclass(frozen=True)
 class Result:
     """Sensor histories: ``t`` (k,) [s] and ``values`` name -> (k,); the constraint
-    equations removed as redundant, the largest constraint residual at the samples, and
-    (when asked for) the bodies' positions at the samples, a :class:`Motion`."""
+    equations removed as redundant, the largest constraint residual at the samples,
+    (when asked for) the bodies' positions at the samples, a :class:`Motion`, and the
+    state the run ended in."""
 
     name: str
     t: np.ndarray
@@ -33,6 +35,17 @@ class Result:
     removed_constraints: tuple = ()
     max_constraint_residual: float = 0.0
     motion: Motion | None = None
+    final: FinalState | None = None
+
+
+@dataclass
+class FinalState:
+    """Where a run ended: time [s], positions, the velocities of all bodies, the inputs."""
+
+    t: float
+    q: Configuration
+    w: np.ndarray
+    inputs: dict
 
 
 class SimulationFailed(SolverError):
@@ -121,9 +134,12 @@ def _run_python(scene: Scene, plant: Plant, times, control, record, bar, motion)
         t = np.array([t for t, _, _ in rows])
         positions = Motion.from_configurations(t, [q for _, _, q in rows], plant.system) \
             if motion else None
+        s = integ.state
+        final = FinalState(float(s.t), s.q.copy(), integ.system.full_velocities(s.q, s.w),
+                           dict(integ.inputs))
         return Result(scene.name, t,
                       {name: table[:, k].copy() for k, name in enumerate(plant.sensors)},
-                      tuple(plant.removed_constraints), max(drift), positions)
+                      tuple(plant.removed_constraints), max(drift), positions, final)
 
     t = times[0]
     try:
@@ -183,9 +199,12 @@ def _run_native(scene: Scene, plant: Plant, times, control, record, bar, motion)
         np.zeros((0, len(plant.sensors)))
     residual = max([0.0] + [float(d.max()) for _, _, d, _ in chunks if d.size])
     positions = Motion.joined([c[3] for c in chunks], plant.system) if motion else None
+    ended = Motion.from_rows(plant.system, [instance.t], instance.positions())
+    final = FinalState(instance.t, ended.configuration(0), instance.velocities(),
+                       {name: instance.input(name) for name in plant.kernel.inputs})
     result = Result(scene.name, recorded_t,
                     {name: table[:, k].copy() for k, name in enumerate(plant.sensors)},
-                    tuple(plant.removed_constraints), residual, positions)
+                    tuple(plant.removed_constraints), residual, positions, final)
     if interrupted:
         raise SimulationInterrupted(f"{scene.file}: interrupted at t = {instance.t:.6g} s",
                                     result)
