@@ -270,3 +270,16 @@ histories = true
     _, rows = sweep(load_study(path), tmp_path / "out", workers=1, progress=False)
     saved = np.load(tmp_path / "out" / "h_histories" / "run_00001.npz")
     assert saved["sensor_tip_y"][-1] == rows[1]["tip_final"] and saved["t"][-1] == 0.5
+
+
+def test_cluster_mistakes_are_one_line_errors(tmp_path, capsys, monkeypatch):
+    """--workers 0, and a --scheduler where none answers: one line each, exit 2."""
+    from flexfmu.study import sweep as engine
+    monkeypatch.setattr(engine, "CONNECT_TIMEOUT", 1)
+    path = short_study(tmp_path)
+    for extra, message in ((["--workers", "0"], "--workers = 0: must be at least 1"),
+                           (["--scheduler", f"tcp://127.0.0.1:{_free_port()}"],
+                            "no Dask scheduler answers there")):
+        assert main(["sweep", str(path), "--out", str(tmp_path / "out"), *extra]) == 2
+        err = capsys.readouterr().err
+        assert message in err and len(err.strip().splitlines()) == 1, err

@@ -30,7 +30,7 @@ def read_toml(path, overrides: dict | None = None) -> "Table":
     try:
         raw = path.read_bytes()
     except FileNotFoundError:
-        raise InputError("scenario file not found", where=str(path)) from None
+        raise InputError("file not found", where=str(path)) from None
     except OSError as exc:
         raise InputError(f"cannot read the scenario file ({exc.strerror})", where=str(path)) from None
     if len(raw) > MAX_SCENARIO_BYTES:

@@ -34,6 +34,7 @@ from .metrics import evaluate, reference_runs
 from .via_fmu import check_variable, run_fmu
 
 PLANTS_KEPT = 8       # plants a worker keeps for reuse
+CONNECT_TIMEOUT = 10  # s: how long a --scheduler address is tried
 
 
 def run_key(study, variant: dict, via: str) -> str:
@@ -130,7 +131,13 @@ def open_client(scheduler: str | None, workers: int | None):
         raise InputError("needs dask.distributed: pip install -e '.[sweep]'",
                          field="flexfmu sweep", value=None) from None
     if scheduler:
-        return Client(scheduler)
+        try:
+            return Client(scheduler, timeout=CONNECT_TIMEOUT)
+        except OSError as exc:
+            raise InputError(f"no Dask scheduler answers there ({exc})", field="--scheduler",
+                             value=scheduler) from None
+    if workers is not None and workers < 1:
+        raise InputError("must be at least 1", field="--workers", value=workers)
     n = workers or os.cpu_count() or 1
     return Client(LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                dashboard_address=None))
