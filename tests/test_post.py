@@ -167,12 +167,13 @@ def test_paraview_series_reads_back(tmp_path, p3):
 
 
 def test_animation_frames_and_size(tmp_path):
-    """--animate: a GIF of 25 frames per simulated second (1 s of P3: 26), the deformation
-    exaggerated as asked; --exaggerate 0 is refused before the run."""
+    """--animate: a GIF of 25 frames per second, at least 50 (1 s of P3: 50, in slow
+    motion), the deformation exaggerated as asked; --exaggerate 0 is refused before the
+    run."""
     scene = scenario_variant(tmp_path, "pendulum_pid.toml", ("end_time = 10.0", "end_time = 1.0"))
     assert main(["run", str(scene), "--out", str(tmp_path / "out"), "--animate",
                  "--exaggerate", "20"]) == 0
     gif = Image.open(tmp_path / "out" / "pendulum_pid.gif")
-    assert gif.n_frames == 26 and gif.size[0] == 640 and 150 < gif.size[1] < 640
+    assert gif.n_frames == 50 and gif.size[0] == 640 and 150 < gif.size[1] < 640
     assert main(["run", str(scene), "--out", str(tmp_path / "no"), "--animate",
                  "--exaggerate", "0"]) == 2

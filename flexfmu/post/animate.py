@@ -17,15 +17,17 @@ from matplotlib.collections import LineCollection  # noqa: E402
 
 from .vtk import mesh_cells  # noqa: E402
 
-FPS = 25              # frames per second of simulated time (the animation runs in real time)
-MAX_FRAMES = 500      # beyond that the animation runs faster than real time
+FPS = 25              # frames per second of playback, and of simulated time where it can
+MIN_FRAMES = 50       # a shorter run plays in slow motion
+MAX_FRAMES = 500      # a longer run plays faster than real time
 EDGES = {"line": [(0, 1)], "quad": [(0, 1), (1, 2), (2, 3), (3, 0)], "vertex": []}
 
 
 def _frames(t: np.ndarray) -> np.ndarray:
-    """Sample indices for FPS frames per simulated second, at most MAX_FRAMES."""
+    """Sample indices for FPS frames per simulated second, within MIN_FRAMES and
+    MAX_FRAMES (and the samples there are)."""
     duration = float(t[-1] - t[0]) if t.size > 1 else 0.0
-    n = int(min(MAX_FRAMES, max(2, round(duration * FPS) + 1)))
+    n = int(np.clip(round(duration * FPS) + 1, MIN_FRAMES, MAX_FRAMES))
     return np.unique(np.searchsorted(t, np.linspace(t[0], t[-1], n)).clip(0, t.size - 1))
 
 
@@ -73,7 +75,9 @@ def animate(result, plant, path, scale: float = 1.0) -> list[Path]:
     clock = ax.text(0.02, 0.95, "", transform=ax.transAxes, fontsize=9, va="top")
     elastic = "elastic deformation to scale" if scale == 1 else \
         f"elastic deformation x {scale:g}"
-    ax.set_title(f"{result.name} ({elastic})", fontsize=10)
+    speed = (motion.t[keep[-1]] - motion.t[keep[0]]) * FPS / max(len(keep) - 1, 1)
+    pace = "" if abs(speed - 1) < 0.05 else f", played at {speed:.2g} x real time"
+    ax.set_title(f"{result.name} ({elastic}{pace})", fontsize=10)
     if dots:
         ax.legend(fontsize=8, loc="upper center")
 
