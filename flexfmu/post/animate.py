@@ -1,6 +1,7 @@
 """An animation of a run: the bodies in motion, seen along the global axis they move least
-in, the elastic deformation to scale or exaggerated by a stated factor. A GIF (pillow),
-and an MP4 too where ffmpeg is on the PATH."""
+in, the elastic deformation to scale or exaggerated by a stated factor; flexible bodies as
+their mesh lines, rigid bodies as lines from their centre to their joints' and loads'
+points. A GIF (pillow), and an MP4 too where ffmpeg is on the PATH."""
 
 from __future__ import annotations
 
@@ -44,13 +45,17 @@ def animate(result, plant, path, scale: float = 1.0) -> list[Path]:
     """Write ``path`` (.gif) and, with ffmpeg, the same as .mp4; returns the files."""
     motion, system = result.motion, plant.system
     keep = _frames(motion.t)
-    shapes = []         # (points (k, N, 3), segments as node index pairs)
+    shapes = []         # (points (k, N, 3), segments as point index pairs)
     for b, body in enumerate(system.bodies):
         if body.reduced is not None:
             x = motion.node_positions(system, b, scale)[keep]
             pairs = [(c[i], c[j]) for kind, block in mesh_cells(plant.scene, body.name, x.shape[1])
                      for c in block for i, j in EDGES[kind]]
-            shapes.append((x, np.array(pairs, int).reshape(-1, 2)))
+        else:               # a rigid body: its centre to each of its joints' and loads' points
+            local = np.array([np.zeros(3)] + [m.point for m in system.markers if m.body == b])
+            x = motion.r[keep, b, None, :] + np.einsum("kij,nj->kni", motion.A[keep, b], local)
+            pairs = [(0, n) for n in range(1, len(local))]
+        shapes.append((x, np.array(pairs, int).reshape(-1, 2)))
     rigid = {name: r[keep] for name, (r, _) in motion.rigid_frames(plant, scale).items()}
     everything = np.concatenate([x.reshape(-1, 3) for x, _ in shapes] +
                                 [r for r in rigid.values()] + [np.zeros((1, 3))])
@@ -71,13 +76,18 @@ def animate(result, plant, path, scale: float = 1.0) -> list[Path]:
     ax.plot([0], [0], "k+", ms=10)
     lines = [ax.add_collection(LineCollection([], lw=2.0, color=f"C{k}"))
              for k in range(len(shapes))]
-    dots = {name: ax.plot([], [], "o", ms=9, color="0.2", label=name)[0] for name in rigid}
+    drawn = [body.name for body in system.bodies]          # a body's dot takes its line's colour
+    dots = {name: ax.plot([], [], "o", ms=8, label=name, color=f"C{drawn.index(name)}"
+                          if name in drawn else f"C{(len(shapes) + k) % 10}")[0]
+            for k, name in enumerate(rigid)}
     clock = ax.text(0.02, 0.95, "", transform=ax.transAxes, fontsize=9, va="top")
-    elastic = "elastic deformation to scale" if scale == 1 else \
+    flexible = any(body.reduced is not None for body in system.bodies)
+    elastic = "" if not flexible else "elastic deformation to scale" if scale == 1 else \
         f"elastic deformation x {scale:g}"
     speed = (motion.t[keep[-1]] - motion.t[keep[0]]) * FPS / max(len(keep) - 1, 1)
-    pace = "" if abs(speed - 1) < 0.05 else f", played at {speed:.2g} x real time"
-    ax.set_title(f"{result.name} ({elastic}{pace})", fontsize=10)
+    pace = "" if abs(speed - 1) < 0.05 else f"played at {speed:.2g} x real time"
+    notes = ", ".join(n for n in (elastic, pace) if n)
+    ax.set_title(result.name + (f" ({notes})" if notes else ""), fontsize=10)
     if dots:
         ax.legend(fontsize=8, loc="upper center")
 
