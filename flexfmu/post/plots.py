@@ -91,11 +91,12 @@ def sensor_figure(result, scene, reference=None) -> Figure:
         ax.set_ylabel(f"{KIND_LABELS.get(kind, kind)} [{display_unit(unit)}]")
         if reference is not None:
             diff = axes[2 * k + 1]
+            both = (result.t >= reference.t[0]) & (result.t <= reference.t[-1])  # no extrapolation
             for n, name in enumerate(names):
                 if name in reference.values:
-                    other = np.interp(result.t, reference.t, reference.values[name])
-                    diff.plot(result.t, result.values[name] - other, lw=1.0, color=f"C{n}",
-                              label=f"{name} - reference")
+                    other = np.interp(result.t[both], reference.t, reference.values[name])
+                    diff.plot(result.t[both], result.values[name][both] - other, lw=1.0,
+                              color=f"C{n}", label=f"{name} - reference")
             diff.set_ylabel(f"difference [{display_unit(unit)}]")
             diff.legend(fontsize=8, loc="best")
             diff.grid(alpha=0.3)
