@@ -177,3 +177,23 @@ def test_animation_frames_and_size(tmp_path):
     assert gif.n_frames == 50 and gif.size[0] == 640 and 150 < gif.size[1] < 640
     assert main(["run", str(scene), "--out", str(tmp_path / "no"), "--animate",
                  "--exaggerate", "0"]) == 2
+
+
+def test_paraview_series_of_a_plate(tmp_path):
+    """S1's clamped plate: its quads as the FE model's shell elements, its stress (von
+    Mises, on the surfaces) on cells and nodes, its centre's displacement the run's
+    uz_center sensor (the plate starts undeformed)."""
+    scene = until(load_scene(SCENARIOS / "plate_gravity.toml"), 0.02)
+    plant = build_plant(scene)
+    result = simulate(scene, plant=plant, motion=True)
+    from flexfmu.post.vtk import write_vtk
+    _, frames = write_vtk(result, plant, tmp_path, "s1")
+    model = scene.bodies["plate"].model
+    mesh = meshio.read(tmp_path / "s1_vtk" / f"plate_{frames - 1:05d}.vtu")
+    assert mesh.cells[0].type == "quad"
+    assert np.array_equal(mesh.cells[0].data, np.asarray(model.elements[0].connectivity))
+    assert mesh.cell_data["stress"][0].min() >= 0 and mesh.point_data["stress"].max() > 0
+    centre = int(np.argmin(np.linalg.norm(model.coords - model.coords.mean(axis=0), axis=1)))
+    sensor = next(s for s in scene.sensors if s.kind == "displacement")
+    assert mesh.point_data["displacement"][centre, 2] == pytest.approx(
+        result.values[sensor.name][-1], abs=1e-12)
