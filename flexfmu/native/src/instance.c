@@ -86,6 +86,7 @@ fx_status fx_reset(fx_instance *in)
     in->pid_has_previous = 0;
     in->factors_valid = 0;
     in->eval_valid = 0;
+    in->markers_at_eval = 0;
     memset(&in->counters, 0, sizeof in->counters);
     in->message[0] = '\0';
     return fx_initial_accelerations(in);
@@ -534,6 +535,7 @@ fx_status fx_set_state(fx_instance *in, const double *v, size_t size)
     in->pid_has_previous = v[c.pos + 2] != 0;
     in->factors_valid = 0;
     in->eval_valid = 0;
+    in->markers_at_eval = 0;
     return FX_OK;
 }
 

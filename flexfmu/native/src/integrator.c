@@ -98,7 +98,7 @@ static fx_status input_jump(fx_instance *in)
     int n = p->n, nc = p->n_active;
     fx_state *s = &in->state;
     const double *at = s->has_q_eval ? s->q_eval : s->q;
-    fx_marker_states(in, at, 1);
+    if (!(s->has_q_eval && in->markers_at_eval)) fx_marker_states(in, at, 1);
     if (!in->eval_valid) {
         fx_mass_and_forces(in, at, NULL, s->t, in->inputs, in->Meval, NULL);
         fx_constraints(in, s->t, in->inputs, NULL, in->Jeval);
@@ -282,7 +282,8 @@ static void accept(fx_instance *in)
     fx_state t = in->state;
     in->state = in->trial;
     in->trial = t;
-    in->eval_valid = 1; /* Meval, Jeval were formed at the new state's q_eval */
+    in->eval_valid = 1;      /* Meval, Jeval were formed at the new state's q_eval */
+    in->markers_at_eval = 1; /* and so were the dynamic markers, last */
     in->counters.steps++;
 }
 

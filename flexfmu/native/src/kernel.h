@@ -152,9 +152,10 @@ struct fx_instance {
     fx_saddle index1;        /* [[M, J^T], [J, 0]] of an index-1 solve, factored */
     int factors_valid;       /* iteration holds the factors for the step factors_h */
     double factors_h;
-    int index1_at_eval; /* index1 holds the factors of Meval, Jeval as they are now */
-    double *E;          /* (n, n) iteration matrix - M: damping and stiffness terms */
-    int eval_valid;     /* Meval, Jeval belong to state.q_eval (or q) */
+    int index1_at_eval;  /* index1 holds the factors of Meval, Jeval as they are now */
+    double *E;           /* (n, n) iteration matrix - M: damping and stiffness terms */
+    int eval_valid;      /* Meval, Jeval belong to state.q_eval (or q) */
+    int markers_at_eval; /* the dynamic marker states are those at state.q_eval */
     double *dq, *acc_part, *dqh, *qtmp;
     double *Jtmp;           /* 3 n */
     double *vtmp, *vtmp2;   /* per-body blocks: 3 m and 15 m */

@@ -74,6 +74,7 @@ void fx_marker_position(const fx_plant *p, const double *q, int k, double *out)
 void fx_evaluate_marker(fx_instance *in, const double *q, int k)
 {
     const fx_plant *p = in->plant;
+    in->markers_at_eval = 0; /* accept() says when they are those of the new state's q_eval */
     const fx_marker *mk = &p->markers[k];
     fx_marker_state *s = &in->ms[k];
     if (mk->body < 0) { /* ground: constant */
