@@ -77,6 +77,7 @@ def _prototyped(path: str) -> C.CDLL:
             ("fx_sensors", I, [P, _dp]),
             ("fx_constraint_residual", D, [P]),
             ("fx_positions", None, [P, _dp]),
+            ("fx_velocities", None, [P, _dp]),
             ("fx_run_events", I, [P, _dp, _ip, S, _dp, _dp, _dp, C.POINTER(S)]),
             ("fx_state_size", S, [P]),
             ("fx_get_state", I, [P, _dp, S]),
@@ -181,9 +182,10 @@ class NativeInstance:
         return values[:k], residuals[:k], positions[:k], failure
 
     def velocities(self) -> np.ndarray:
-        """The velocities of all bodies now (the state vector's w, after t, h and q)."""
-        start = 2 + self.plant.n_positions
-        return self.get_state()[start:start + self.plant.n_coordinates]
+        """The velocities of all bodies now, as the Python path's w."""
+        out = np.zeros(self.plant.n_coordinates)
+        self.lib.fx_velocities(self._handle, out)
+        return out
 
     def positions(self) -> np.ndarray:
         """The positions now: per body r (3) [m], A (3 x 3, row by row), a (m)."""

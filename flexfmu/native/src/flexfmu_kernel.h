@@ -102,6 +102,11 @@ FX_API double fx_constraint_residual(fx_instance *instance);
  * a (n_modes), body after body. */
 FX_API void fx_positions(const fx_instance *instance, double *out);
 
+/* The velocities w of all bodies into out[FX_COUNT_COORDINATES]: per body its frame
+ * origin's velocity (3) [m/s] in global axes and angular velocity (3) [rad/s] in body axes
+ * (neither for a body fixed to ground) and its modal rates, body after body. */
+FX_API void fx_velocities(const fx_instance *instance, double *out);
+
 /* Run over event instants times[0..n-1] (increasing): at each, advance to it; if
  * flags[k] & FX_EVENT_CONTROL the discrete PID of the image updates its output input; if
  * flags[k] & FX_EVENT_RECORD the sensors are written to values (one row of n_sensors),

@@ -418,6 +418,11 @@ void fx_positions(const fx_instance *in, double *out)
     memcpy(out, in->state.q, in->q_size * sizeof(double));
 }
 
+void fx_velocities(const fx_instance *in, double *out)
+{
+    memcpy(out, in->state.w, (size_t)in->plant->n * sizeof(double));
+}
+
 /* DiscretePID.update (flexfmu/sim/pid.py): e_k, I_k = I_k-1 + h e_k, D_k with e_-1 = e_0. */
 static double pid_update(fx_instance *in, double measurement)
 {
