@@ -43,20 +43,19 @@ def _view(points: np.ndarray, moves: np.ndarray) -> tuple[int, int]:
 
 def animate(result, plant, path, scale: float = 1.0) -> list[Path]:
     """Write ``path`` (.gif) and, with ffmpeg, the same as .mp4; returns the files."""
-    motion, system = result.motion, plant.system
-    keep = _frames(motion.t)
+    motion, system = result.motion.at(_frames(result.motion.t)), plant.system
     shapes = []         # (points (k, N, 3), segments as point index pairs)
     for b, body in enumerate(system.bodies):
         if body.reduced is not None:
-            x = motion.node_positions(system, b, scale)[keep]
+            x = motion.node_positions(system, b, scale)
             pairs = [(c[i], c[j]) for kind, block in mesh_cells(plant.scene, body.name, x.shape[1])
                      for c in block for i, j in EDGES[kind]]
         else:               # a rigid body: its centre to each of its joints' and loads' points
             local = np.array([np.zeros(3)] + [m.point for m in system.markers if m.body == b])
-            x = motion.r[keep, b, None, :] + np.einsum("kij,nj->kni", motion.A[keep, b], local)
+            x = motion.r[:, b, None, :] + np.einsum("kij,nj->kni", motion.A[:, b], local)
             pairs = [(0, n) for n in range(1, len(local))]
         shapes.append((x, np.array(pairs, int).reshape(-1, 2)))
-    rigid = {name: r[keep] for name, (r, _) in motion.rigid_frames(plant, scale).items()}
+    rigid = {name: r for name, (r, _) in motion.rigid_frames(plant, scale).items()}
     everything = np.concatenate([x.reshape(-1, 3) for x, _ in shapes] +
                                 [r for r in rigid.values()] + [np.zeros((1, 3))])
     moves = np.concatenate([(x - x[:1]).reshape(-1, 3) for x, _ in shapes] +
@@ -84,7 +83,7 @@ def animate(result, plant, path, scale: float = 1.0) -> list[Path]:
     flexible = any(body.reduced is not None for body in system.bodies)
     elastic = "" if not flexible else "elastic deformation to scale" if scale == 1 else \
         f"elastic deformation x {scale:g}"
-    speed = (motion.t[keep[-1]] - motion.t[keep[0]]) * FPS / max(len(keep) - 1, 1)
+    speed = (motion.t[-1] - motion.t[0]) * FPS / max(motion.t.size - 1, 1)
     pace = "" if abs(speed - 1) < 0.05 else f"played at {speed:.2g} x real time"
     notes = ", ".join(n for n in (elastic, pace) if n)
     ax.set_title(result.name + (f" ({notes})" if notes else ""), fontsize=10)
@@ -96,11 +95,11 @@ def animate(result, plant, path, scale: float = 1.0) -> list[Path]:
             line.set_segments(x[frame][pairs][:, :, [i, j]])
         for name, dot in dots.items():
             dot.set_data([rigid[name][frame, i]], [rigid[name][frame, j]])
-        clock.set_text(f"t = {motion.t[keep[frame]]:.3f} s")
+        clock.set_text(f"t = {motion.t[frame]:.3f} s")
         return [*lines, *dots.values(), clock]
 
     fig.tight_layout()
-    movie = FuncAnimation(fig, draw, frames=len(keep), blit=True)
+    movie = FuncAnimation(fig, draw, frames=motion.t.size, blit=True)
     path = Path(path)
     files = [path.with_suffix(".gif")]
     movie.save(files[0], writer=PillowWriter(fps=FPS))

@@ -67,8 +67,8 @@ def write_vtk(result, plant, folder, stem: str) -> tuple[Path, int]:
     """Write ``folder/<stem>.pvd`` and ``folder/<stem>_vtk/*.vtu`` from ``result.motion``;
     returns the .pvd path and the number of instants written."""
     folder = Path(folder)
-    motion, system = result.motion, plant.system
-    keep = frame_indices(motion.t.size)
+    keep = frame_indices(result.motion.t.size)
+    motion, system = result.motion.at(keep), plant.system
     series = folder / f"{stem}_vtk"
     series.mkdir(parents=True, exist_ok=True)
     collection = ElementTree.Element("VTKFile", type="Collection", version="0.1")
@@ -76,24 +76,24 @@ def write_vtk(result, plant, folder, stem: str) -> tuple[Path, int]:
     parts = []          # (name, points (k, N, 3), cells, point data per frame, stress)
     for b, body in enumerate(system.bodies):
         if body.reduced is not None:
-            x = motion.node_positions(system, b)[keep]
+            x = motion.node_positions(system, b)
             cells = mesh_cells(plant.scene, body.name, x.shape[1])
-            stress = _element_stress(body.reduced, cells, motion.a[b][keep])
+            stress = _element_stress(body.reduced, cells, motion.a[b])
             fields = {"displacement": x - x[:1]}
             if stress:
                 fields["stress"] = nodal_average(cells, stress, x.shape[1])
             parts.append((body.name, x, cells, fields, stress))
     for name, (r, axes) in motion.rigid_frames(plant).items():
-        parts.append((name, r[keep][:, None, :], [("vertex", np.array([[0]]))],
-                      {f"axis_{label}": axes[keep][:, None, :, j] for j, label in enumerate("xyz")},
+        parts.append((name, r[:, None, :], [("vertex", np.array([[0]]))],
+                      {f"axis_{label}": axes[:, None, :, j] for j, label in enumerate("xyz")},
                       []))
     for part, (name, x, cells, fields, stress) in enumerate(parts):
-        for frame, k in enumerate(keep):
+        for frame, t in enumerate(motion.t):
             file = series / f"{name}_{frame:05d}.vtu"
             cell_data = {"stress": [s[frame] for s in stress]} if stress else {}
             meshio.write(file, meshio.Mesh(x[frame], cells, cell_data=cell_data, point_data={
                 key: value[frame] for key, value in fields.items()}), file_format="vtu")
-            ElementTree.SubElement(datasets, "DataSet", timestep=repr(float(motion.t[k])),
+            ElementTree.SubElement(datasets, "DataSet", timestep=repr(float(t)),
                                    part=str(part), name=name, file=f"{series.name}/{file.name}")
     pvd = folder / f"{stem}.pvd"
     ElementTree.ElementTree(collection).write(pvd, xml_declaration=True, encoding="utf-8")

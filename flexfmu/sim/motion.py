@@ -51,16 +51,23 @@ class Motion:
                    np.concatenate([p.A for p in parts]),
                    [np.concatenate([p.a[b] for p in parts]) for b in range(len(parts[0].a))])
 
+    def at(self, samples) -> "Motion":
+        """The motion at the given sample indices only."""
+        return Motion(self.t[samples], self.r[samples], self.A[samples],
+                      [a[samples] for a in self.a])
+
     def configuration(self, k: int) -> Configuration:
         """The positions at instant k."""
         return Configuration(self.r[k].copy(), self.A[k].copy(), [a[k].copy() for a in self.a])
 
-    def node_positions(self, system: System, b: int, scale: float = 1.0) -> np.ndarray:
-        """(k, N, 3) [m]: global positions of flexible body b's FE nodes,
+    def node_positions(self, system: System, b: int, scale: float = 1.0,
+                       nodes=slice(None)) -> np.ndarray:
+        """(k, N, 3) [m]: global positions of flexible body b's FE nodes (or of ``nodes``),
         r + A (X + scale Phi a) (linear FFRF: Shabana, Dynamics of Multibody Systems, ch. 5);
         scale > 1 exaggerates the elastic part, 0 leaves the body undeformed."""
         reduced = system.bodies[b].reduced
-        local = reduced.coords[None] + scale * np.einsum("njm,km->knj", reduced.modes_t, self.a[b])
+        local = reduced.coords[nodes][None] + scale * np.einsum(
+            "njm,km->knj", reduced.modes_t[nodes], self.a[b])
         return self.r[:, b, None, :] + np.einsum("kij,knj->kni", self.A[:, b], local)
 
     def rigid_frames(self, plant, scale: float = 1.0) -> dict:
@@ -75,7 +82,7 @@ class Motion:
         for lump in plant.lumps:
             b = names.index(lump.flexible)
             reduced = system.bodies[b].reduced
-            x = self.node_positions(system, b, scale)[:, lump.node]
+            x = self.node_positions(system, b, scale, nodes=[lump.node])[:, 0]
             theta = scale * self.a[b] @ reduced.modes_r[lump.node].T          # (k, 3)
             small = np.eye(3) + np.cross(np.eye(3)[None], theta[:, None, :])  # I + skew(theta)
             frames[lump.rigid] = (x, np.einsum("kij,kjl->kil", self.A[:, b], small))
