@@ -522,6 +522,18 @@ def test_python_runtime_fmu_still_builds_and_matches(tmp_path, pid_reference, co
     assert np.abs(y - pid_reference.values["tip_y"][:t.size]).max() < 1e-9
 
 
+def test_the_python_runtime_binary_builds_without_warnings(tmp_path, compiler):
+    """fmu_build/native/fmi2_python.c with -Wall -Wextra -Werror (-pedantic would refuse
+    the dladdr of a function's address that finding the Python home needs)."""
+    import sysconfig
+    from fmu_build.python_binary import SOURCE, python_library
+    soname = python_library()[1]
+    subprocess.run([compiler, "-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra",
+                    "-Werror", f"-I{sysconfig.get_paths()['include']}", f"-I{FMI_HEADERS}",
+                    f'-DLIBPYTHON_SONAME="{soname}"', str(SOURCE), "-o",
+                    str(tmp_path / "python_runtime.so"), "-ldl"], check=True)
+
+
 @pytest.fixture(scope="module")
 def python_unzipped(tmp_path_factory, compiler):
     folder = tmp_path_factory.mktemp("python_runtime")
