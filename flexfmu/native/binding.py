@@ -103,7 +103,6 @@ class NativePlant:
         count = lambda what: self.lib.fx_plant_count(handle, _COUNT[what])
         self.inputs = [self.lib.fx_plant_name(handle, 0, k).decode() for k in range(count("inputs"))]
         self.sensors = [self.lib.fx_plant_name(handle, 1, k).decode() for k in range(count("sensors"))]
-        self.n_modes = count("modes")
         self.n_coordinates, self.n_constraints = count("coordinates"), count("constraints")
         self.n_positions = count("positions")      # r (3), A (9), a (m) per body
 
