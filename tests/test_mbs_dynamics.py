@@ -327,3 +327,32 @@ def test_rigid_body_at_its_centre_of_mass_skips_only_zero_terms():
     assert np.allclose(a_c, a_o + A @ (np.cross(al_o, c) + np.cross(omega, np.cross(omega, c))),
                        atol=1e-12)
     assert not np.allclose(al_c, 0.0)
+
+
+def test_a_deformed_body_in_free_fall_moves_as_without_gravity():
+    """Equivalence principle: a free flexible beam, spinning and vibrating, falls under
+    gravity exactly as it moves without it, shifted by g t^2 / 2. This holds because the
+    translation-rotation block is -skew(S(q)), the S(q) gravity acts on; the nodal
+    rotation field T^T M R1_k in its place leaves a spurious torque of order q g."""
+    from flexfmu.modal.invariants import rotation_field, translation_vectors
+    fe = straight_beam([0, 0, 0], [L, 0, 0], 10, SECTION, Material(7700.0, 207e9, 0.3))
+    reduced = reduce(fe, Reduction(n_modes=3))
+    MR1 = fe.mass @ rotation_field(fe, reduced.modes_t).reshape(fe.n_dof, 9)
+    nodal = replace(reduced.invariants, first_moment_q=np.einsum(
+        "ni,njk->kij", translation_vectors(fe), MR1.reshape(fe.n_dof, 3, 3)))
+    w0 = np.concatenate([[0.1, 0.0, 0.0], [0.3, -0.5, 2.0], [0.5, -0.3, 0.2]])
+
+    def fall(inv, g):
+        body = BodyModel(reduced.name, inv, reduced.stiffness, reduced.damping, reduced)
+        system = System([body], gravity=np.asarray(g, float))
+        integ = GeneralizedAlpha(system, system.initial_configuration(), w0, step=1e-3)
+        integ.advance_to(0.5)
+        q = integ.get_state().q
+        return np.concatenate([q.r[0] - 0.5 * np.asarray(g) * 0.25, q.A[0].ravel(), q.a[0]])
+
+    for inv, bound in ((reduced.invariants, 1e-12), (nodal, None)):
+        deviation = np.abs(fall(inv, G) - fall(inv, [0, 0, 0])).max()
+        if bound is not None:
+            assert deviation < bound
+        else:
+            assert deviation > 1e-6

@@ -67,8 +67,11 @@ def test_ctrl_c_writes_the_samples_so_far_marked_partial(tmp_path, kernel):
                              ("rho_inf = 0.8", f'rho_inf = 0.8\nkernel = "{kernel}"'))
     assert run_cli(scene, "--out", out).returncode == 0
     scene.write_text(scene.read_text().replace("end_time = 0.01", "end_time = 5000.0"))
+    # a shell's background job inherits SIGINT ignored, and Python keeps it so: the run
+    # gets the default disposition back, as in a terminal
     proc = subprocess.Popen([sys.executable, "-m", "flexfmu", "run", str(scene), "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     time.sleep(6.0)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)

@@ -12,14 +12,19 @@ modes, and R1_k the rotation field of mode k (translation DOFs e_i x phi_k, rota
 
     mass          m        = tr(T^T M T) / 3
     first moment  S0       = T^T M x                (x: node positions; m * centre of mass)
-    translation-rotation   A0 = T^T M R0            (equals -skew(S0) in the continuum)
     inertia       J0       = R0^T M R0              (about the body origin)
     coupling      St       = T^T M Phi,  Sr = R0^T M Phi
-    q-dependent   A_k      = T^T M R1_k,  B_k = R0^T M R1_k,
-                  C_kl     = R1_k^T M R1_l,  D_k = R1_k^T M Phi
+    q-dependent   B_k      = R0^T M R1_k,  C_kl = R1_k^T M R1_l,  D_k = R1_k^T M Phi
 
-so S(q) = S0 + St q, T^T M R(q) = A0 + sum_k q_k A_k and
-J(q) = J0 + sum_k q_k (B_k + B_k^T) + sum_kl q_k q_l C_kl.
+so S(q) = S0 + St q and J(q) = J0 + sum_k q_k (B_k + B_k^T) + sum_kl q_k q_l C_kl.
+
+The translation-rotation block is the exact integral of the velocity field over the
+mass, -skew(S(q)) = A0 + sum_k q_k A_k with A0 = -skew(S0) and A_k = -skew(St e_k):
+St = T^T M Phi is exactly the integral of the FE displacement field (the rigid
+translations T are exact in the interpolation). T^T M R1_k would differ from it where
+the elements interpolate translations from rotation DOFs (beams, shells), since R1 puts
+nothing on those; with the exact block, gravity S(q) x g and the inertial coupling cancel
+in free fall (the equivalence principle holds for the deformed body too).
 """
 
 from __future__ import annotations
@@ -37,11 +42,11 @@ class Invariants:
 
     mass: float
     first_moment: np.ndarray        # S0 (3,)
-    translation_rotation: np.ndarray  # A0 (3, 3)
+    translation_rotation: np.ndarray  # A0 = -skew(S0) (3, 3)
     inertia: np.ndarray             # J0 (3, 3)
     translation_coupling: np.ndarray  # St (3, m)
     rotation_coupling: np.ndarray     # Sr (3, m)
-    first_moment_q: np.ndarray      # A (m, 3, 3)
+    first_moment_q: np.ndarray      # A_k = -skew(St e_k) (m, 3, 3)
     inertia_q: np.ndarray           # B (m, 3, 3)
     inertia_qq: np.ndarray          # C (m, m, 3, 3)
     rotation_coupling_q: np.ndarray   # D (m, 3, m)
@@ -58,6 +63,17 @@ class Invariants:
         values = {f.name: data[prefix + f.name] for f in fields(cls)}
         values["mass"] = float(values["mass"])
         return cls(**values)
+
+
+# Levi-Civita symbol: -skew(v)[i, j] = sum_l EPSILON[i, j, l] v[l]
+EPSILON = np.zeros((3, 3, 3))
+EPSILON[0, 1, 2] = EPSILON[1, 2, 0] = EPSILON[2, 0, 1] = 1.0
+EPSILON[0, 2, 1] = EPSILON[2, 1, 0] = EPSILON[1, 0, 2] = -1.0
+
+
+def minus_skew(vectors: np.ndarray) -> np.ndarray:
+    """(k, 3, 3): -skew(v) for each column v of ``vectors`` (3, k)."""
+    return np.einsum("ijl,lk->kij", EPSILON, vectors)
 
 
 def translation_vectors(model: FEModel) -> np.ndarray:
@@ -102,14 +118,15 @@ def inertia_invariants(model: FEModel, modes: np.ndarray) -> Invariants:
     R1 = rotation_field(model, nodal_translations(model, modes))   # (n, 3, m)
     MT, MR0, MPhi = M @ T, M @ R0, M @ modes
     MR1 = (M @ R1.reshape(model.n_dof, 3 * m)).reshape(model.n_dof, 3, m)
+    first_moment, translation_coupling = MT.T @ positions, MT.T @ modes
     return Invariants(
         mass=float(np.trace(T.T @ MT) / 3.0),
-        first_moment=MT.T @ positions,
-        translation_rotation=MT.T @ R0,
+        first_moment=first_moment,
+        translation_rotation=minus_skew(first_moment[:, None])[0],
         inertia=R0.T @ MR0,
-        translation_coupling=MT.T @ modes,
+        translation_coupling=translation_coupling,
         rotation_coupling=MR0.T @ modes,
-        first_moment_q=np.einsum("ni,njk->kij", T, MR1),
+        first_moment_q=minus_skew(translation_coupling),
         inertia_q=np.einsum("ni,njk->kij", R0, MR1),
         inertia_qq=np.einsum("nik,njl->klij", R1, MR1),
         rotation_coupling_q=np.einsum("nik,nl->kil", R1, MPhi),

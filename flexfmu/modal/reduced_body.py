@@ -23,7 +23,7 @@ from .craig_bampton import craig_bampton
 from .damping import Damping
 from .invariants import Invariants, inertia_invariants
 
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 
 
 @dataclass(frozen=True)
