@@ -23,7 +23,12 @@ def _models(source: Path, nodes: Path | None):
     """(body name, FE model under its own supports) for every flexible body in SOURCE."""
     suffix = source.suffix.lower()
     if suffix == ".toml":
-        return [(b.name, b.model) for b in load_scene(source).flexible_bodies]
+        scene = load_scene(source)
+        for b in scene.flexible_bodies:
+            if b.sid is not None:
+                print(f"{b.name}: read from the SID file {b.sid}, which holds its modes only, "
+                      "not its FE model: left out")
+        return [(b.name, b.model) for b in scene.flexible_bodies if b.sid is None]
     if suffix == ".full":
         return [(source.stem, read_full(source, nodes=nodes))]
     raise FlexfmuError(f"{source}: unknown kind of file; give a scenario (.toml) or an "
@@ -161,6 +166,25 @@ def cmd_linearize(args) -> int:
     return 0
 
 
+def cmd_export_sid(args) -> int:
+    from .modal.sid import write_sid
+    from .sim.plant import reduce_body
+    scene = load_scene(args.scenario)
+    spec = next((b for b in scene.flexible_bodies if b.name == args.body), None)
+    if spec is None:
+        raise InputError(f"no such flexible body; the scene has "
+                         f"{[b.name for b in scene.flexible_bodies]}", where=args.scenario,
+                         field="bodies", value=args.body)
+    body = reduce_body(scene, spec)
+    try:
+        path = write_sid(body, args.output)
+    except InputError as exc:
+        raise InputError(exc.reason, where=args.scenario, field=f"bodies.{args.body}.{exc.field}",
+                         value=None) from None
+    print(f"{args.body}: {body.n_modes} modes, {body.node_ids.size} nodes to {path}")
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="flexfmu",
@@ -236,6 +260,17 @@ def parser() -> argparse.ArgumentParser:
     lin.add_argument("--out", type=Path, required=True, metavar="FILE",
                      help="the model: FILE.npz or FILE.mat")
     lin.set_defaults(func=cmd_linearize)
+    sid = sub.add_parser(
+        "export-sid", help="write a flexible body as Standard Input Data (SID)",
+        description="Write the reduced flexible body BODY of SCENARIO (as the scene reduces "
+                    "it, before any rigid body is lumped into it) as a SID text file: its "
+                    "inertia invariants, modal mass, stiffness and damping, and the node "
+                    "shapes (docs/sid.md). A scene reads it back with `sid = \"FILE\"`.")
+    sid.add_argument("scenario", help="scenario file (.toml)")
+    sid.add_argument("body", help="name of a flexible body of the scene")
+    sid.add_argument("-o", "--output", type=Path, required=True, metavar="FILE",
+                     help="the SID file to write")
+    sid.set_defaults(func=cmd_export_sid)
     w.add_argument("--via", choices=("process", "fmu"), default="process",
                    help="run in-process (default) or through the scenario's FMU, built once "
                         "into DIR (then only controller.* and output.* can vary)")

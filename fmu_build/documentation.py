@@ -139,6 +139,26 @@ def _validity(plant) -> str:
             "communication steps longer than it are split into it.</p>")
 
 
+def _exchange(scene) -> str:
+    """What else the team that built the FMU can hand over from the same scenario."""
+    e = html.escape
+    stem = Path(scene.file).name
+    inputs = " ".join(f"{name}={value:g}" for name, value in scene.inputs.items())
+    bodies = [b.name for b in scene.flexible_bodies]
+    sid = "".join(f"<code>flexfmu export-sid {e(stem)} {e(b)} -o {e(b)}.sid</code> " for b in bodies)
+    sid_item = f"""<li>Each flexible body as Standard Input Data, for Simpack or a Modelica
+flexible-body library: {sid}(inertia invariants, modal mass, stiffness and damping, node
+mode shapes).</li>""" if bodies else ""
+    return f"""<h2>Beyond the FMU</h2>
+<p>From the same scenario (<code>{e(stem)}</code>), flexfmu also gives:</p><ul>
+<li>The linear model, for control design: <code>flexfmu linearize {e(stem)} --at static
+{('--inputs ' + e(inputs)) if inputs else ''} --out plant.mat</code>, then in MATLAB
+<code>load plant.mat; sys = ss(A, B, C, D)</code> (state, input and output names and units
+in the file; minimal coordinates, the controller left out).</li>
+{sid_item}</ul>
+"""
+
+
 def write_documentation(folder: Path, scene, plant, spec: dict, ident: str, *,
                         runtime: str, notes=()) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
@@ -183,7 +203,7 @@ each communication step (zero-order hold).</p>
 from fmpy import simulate_fmu
 result = simulate_fmu("{e(ident)}.fmu", stop_time=10.0, output_interval=1e-3)
 </pre>
-<h2>Built with</h2><p>{e(', '.join(f'{k} {x}' for k, x in v.items()))}</p>
+{_exchange(scene)}<h2>Built with</h2><p>{e(', '.join(f'{k} {x}' for k, x in v.items()))}</p>
 </body></html>
 """
     path = folder / "index.html"

@@ -102,6 +102,9 @@ def test_model_description(fmu):
         xml = ElementTree.fromstring(z.read("modelDescription.xml"))
     assert "lumped into" in page and "native kernel" in page
     assert "motor_torque" in page and "fmi2Discard" in page and "sources/" in page
+    # what else the scenario hands over: the linear model and the body as SID
+    assert "flexfmu linearize pendulum_free.toml --at static" in page and "ss(A, B, C, D)" in page
+    assert "flexfmu export-sid pendulum_free.toml pendulum -o pendulum.sid" in page
     assert "resources/plant.img" in names
     assert [n for n in names if n.startswith("binaries/")] == ["binaries/linux64/pendulum_free.so"]
     listed = [f.get("name") for f in xml.iter("File")]

@@ -37,11 +37,13 @@ def located(table: Table, key: str = ""):
 @dataclass(frozen=True)
 class FlexibleBody:
     """A flexible body: its FE model with the body's own supports applied, and how to
-    reduce it; both None when the scene was read for a precomputed reduced body."""
+    reduce it; or the SID file (``sid``) of a body reduced elsewhere. Model and reduction
+    are None when the scene was read for a precomputed reduced body, or from a SID."""
 
     name: str
     model: FEModel | None
     reduction: Reduction | None
+    sid: Path | None = None
 
 
 @dataclass(frozen=True)
@@ -226,6 +228,14 @@ def read_body(t: Table, name: str, materials: dict, base: Path, *, with_fe: bool
                          np.asarray(t.numbers("position", length=3)))
         if np.any(inertia < 0):
             raise t.error("inertia", "principal inertias must be >= 0", inertia.tolist())
+    elif "sid" in t:                         # a body reduced elsewhere, in SID format
+        extra = [key for key in ("fe", "supports", "modes") if key in t]
+        if extra:
+            raise t.error(extra[0], "a body read from a SID file has its FE model and "
+                          "modes there; remove this key", None)
+        body = FlexibleBody(name, None, None, sid=_file(t, "sid", base) if with_fe else None)
+        if not with_fe:
+            t.raw("sid")
     elif not with_fe:                       # validated when the reduced body was made
         for key in ("fe", "supports", "modes"):
             t.raw(key, None)

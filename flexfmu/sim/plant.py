@@ -21,6 +21,7 @@ from ..mbs.system import Configuration, System
 from ..modal.cache import reduce_cached
 from ..modal.eigen import rigid_body_modes
 from ..modal.lumped import lump_point_mass
+from ..modal.sid import read_sid
 from ..scene import FlexibleBody, Scene
 from ..scene.dynamics import COMPONENTS, GROUND, Attachment
 from .compile import choose_tree, find_lumps
@@ -117,7 +118,7 @@ class _Builder:
         self.scene = scene
         self.reduced = {}
         for spec in scene.flexible_bodies:
-            body = reduced.get(spec.name) if spec.model is None else \
+            body = reduced.get(spec.name) if spec.model is None and spec.sid is None else \
                 reduce_body(scene, spec, cache_dir)
             if body is None:
                 raise InputError("no reduced body given for this flexible body",
@@ -175,8 +176,10 @@ class _Builder:
 
 
 def reduce_body(scene: Scene, spec: FlexibleBody, cache_dir=None):
-    """The ReducedBody of flexible body ``spec`` of ``scene`` (cached on disk); errors
-    name the scene's key."""
+    """The ReducedBody of flexible body ``spec`` of ``scene`` (cached on disk) or of its
+    SID file; errors name the scene's key."""
+    if spec.sid is not None:
+        return read_sid(spec.sid, spec.name)
     try:
         return reduce_cached(_check_supports(scene, spec), spec.reduction, cache_dir=cache_dir)
     except InputError as exc:

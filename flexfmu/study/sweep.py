@@ -57,7 +57,8 @@ def reduce_variants(study, variants: list, cache_dir=None) -> tuple[dict, list]:
     def reduced_of(scene) -> dict:
         mine = {}
         for spec in scene.flexible_bodies:
-            key = source_hash(spec.model, spec.reduction)
+            key = source_hash(spec.model, spec.reduction) if spec.sid is None else \
+                f"sid {spec.sid.resolve()}"
             if key not in bodies:
                 bodies[key] = reduce_body(scene, spec, cache_dir)
             mine[spec.name] = key
