@@ -78,6 +78,30 @@ def test_prescribed_rotation_reaction_and_acceleration(tmp_path):
     assert np.abs(f - 2.0 * (exact_a - np.array([[0.0], [-9.81]]))).max() < 2e-7
 
 
+@pytest.mark.parametrize("kernel", ["native", "python"])
+def test_a_prescribed_spin_up_turns_the_arm_many_times(tmp_path, kernel):
+    """The spin-up profile to 20 rad/s in 0.5 s, then 1.5 s more: five turns, the angle
+    held modulo 2 pi, the bob at (cos, sin)(theta(t)) with theta the closed form, and the
+    tangential acceleration r theta'' of the ramp."""
+    from flexfmu.mbs.signals import SpinUp
+    text = joint("pin", "revolute", motion='{ type = "spinup", omega = 20.0, ramp_time = 0.5 }') \
+        + "".join(sensor(f"p{c}", "position", body="bob", at=[1.0, 0.0, 0.0], component=c)
+                  for c in "xy") \
+        + "".join(sensor(f"a{c}", "acceleration", body="bob", at=[1.0, 0.0, 0.0], component=c)
+                  for c in "xy")
+    scene(tmp_path, text, end="2.0")
+    path = tmp_path / "s.toml"
+    path.write_text(path.read_text().replace("rho_inf = 1.0", f'rho_inf = 1.0\nkernel = "{kernel}"'))
+    r = simulate(load_scene(path))
+    spin = SpinUp(20.0, 0.5)
+    theta = np.array([spin(t, {}) for t in r.t])
+    assert theta[-1] > 5 * 2 * np.pi
+    assert np.abs(r.values["px"] - np.cos(theta)).max() < 1e-9
+    assert np.abs(r.values["py"] - np.sin(theta)).max() < 1e-9
+    tangential = -np.sin(theta) * r.values["ax"] + np.cos(theta) * r.values["ay"]
+    assert np.allclose(tangential, [spin.curvature(t) for t in r.t], atol=1e-6)
+
+
 def test_prismatic_slide_on_an_incline(tmp_path):
     text = joint("slide", "prismatic", axis="[1.0, -1.0, 0.0]") + sensor("x", "position", body="bob", at=[0.0, 0.0, 0.0], component="x") + \
         sensor("y", "position", body="bob", at=[0.0, 0.0, 0.0], component="y")

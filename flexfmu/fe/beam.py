@@ -74,6 +74,19 @@ def local_stiffness(L, section: BeamSection, material: Material):
     return k
 
 
+def local_geometric_stiffness(L, section: BeamSection):
+    """Geometric stiffness per newton of axial tension, local axes, shape (E, 12, 12)
+    [1/m, 1, m]: in each bending plane P/(30 L) times the pattern of the rotary inertia
+    (Przemieniecki, Theory of Matrix Structural Analysis, sec. 15.2), and in torsion
+    P Ip/(A L) (the axial stress's torque on a twisted section)."""
+    kg = np.zeros((L.size, 12, 12))
+    bar = np.array([[1.0, -1.0], [-1.0, 1.0]])
+    for idx, s in (_PLANE_XY, _PLANE_XZ):
+        _put(kg, idx, (1.0 / (30.0 * L))[:, None, None] * _bending_rotary_mass(L, s))
+    _put(kg, _TORSION, (section.polar_moment / (section.area * L))[:, None, None] * bar)
+    return kg
+
+
 def local_mass(L, section: BeamSection, material: Material, *, rotary_inertia: bool, lumped: bool):
     """Element mass in local axes, shape (E, 12, 12) [kg, kg m, kg m^2]."""
     rho = material.density
@@ -140,6 +153,19 @@ class BeamGroup:
         m = local_mass(L, self.section, self.material,
                        rotary_inertia=self.rotary_inertia, lumped=self.lumped)
         return to_global(T, k), to_global(T, m)
+
+    def axial_forces(self, coords, u_elem):
+        """Axial force N = EA (u2 - u1) / L [N] (tension positive) of each element for
+        each column of the global-frame element displacements ``u_elem`` (E, 12, k)."""
+        L, T = self._frames(coords)
+        local = np.einsum("eij,ejk->eik", T, u_elem)
+        ea = self.material.youngs_modulus * self.section.area
+        return ea * (local[:, 6] - local[:, 0]) / L[:, None]
+
+    def geometric_stiffness(self, coords):
+        """Global-frame geometric stiffness per newton of axial force, (E, 12, 12)."""
+        L, T = self._frames(coords)
+        return to_global(T, local_geometric_stiffness(L, self.section))
 
     def stress_shapes(self, coords, u_elem):
         """Fibre stresses at both element ends for each displacement column.

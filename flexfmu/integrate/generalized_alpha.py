@@ -130,6 +130,7 @@ class GeneralizedAlpha:
         self.inputs = dict(inputs or {})
         self.n_steps = self.n_iterations = self.n_factorizations = self.n_rejected = 0
         self._stiffness, self._damping = system.modal_matrices()
+        self._stiffening = getattr(system, "stiffening", False)   # System, not JointCoordinates
         self._lu = None                 # (solve, h) of the iteration matrix
         self._evaluated = None          # (q, marker states, M, Phi_q) of the last iterate
         w_dot, lam = system.accelerations(q0, np.asarray(w0, float), t0, self.inputs)
@@ -236,6 +237,8 @@ class GeneralizedAlpha:
             phi, J = sys_.constraints(q, states, t1, self.inputs)
             self._evaluated = (q, states, M, J)
             res = M @ w_dot - f + J.T @ lam
+            if self._stiffening:       # in the residual, not in the iteration matrix
+                res -= sys_.stiffening_forces(q, w, w_dot)
             if not np.isfinite(res.sum() + phi.sum()):     # a NaN or inf anywhere
                 raise SolverError(f"t = {t1:.6g} s: non-finite residual in Newton iteration {it}")
             if self._lu is None or self._lu[1] != h:

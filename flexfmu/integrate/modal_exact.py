@@ -31,6 +31,8 @@ def eligible(system: System) -> str:
         return "every body must be a flexible body fixed to ground"
     if system.joints:
         return "the system has joints"
+    if system.stiffening:
+        return "geometric stiffening is on"
     for load in system.loads:
         if not isinstance(load, MarkerLoad):
             return f"load {load.name!r} is not a force or torque at a marker"

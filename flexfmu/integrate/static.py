@@ -28,7 +28,10 @@ def static_equilibrium(system: System, q: Configuration, *, t: float = 0.0, inpu
 
     def residual(qq):
         phi, J = system.constraints(qq, t=t, inputs=inputs)
-        return -system.forces(qq, w0, t, inputs) + J.T @ lam, phi, J
+        forces = system.forces(qq, w0, t, inputs)
+        if getattr(system, "stiffening", False):     # at rest: gravity's prestress alone
+            forces = forces + system.stiffening_forces(qq, w0, w0)
+        return -forces + J.T @ lam, phi, J
 
     for _ in range(max_iterations):
         r, phi, J = residual(q)

@@ -205,6 +205,23 @@ class BodyModel:
     def gravity_potential(self, r, A, a, g) -> float:
         return -float(g @ (self.inv.mass * r + A @ self.first_moment(a)))
 
+    def stiffening_forces(self, A, a, w, w_dot, g) -> np.ndarray:
+        """-(sum_c s_c G_c) a (m,): the first-order geometric stiffening of the reduced
+        body's load cases (:mod:`flexfmu.modal.stiffening`) at the intensities of the
+        frame's motion: its acceleration minus gravity and angular acceleration (body
+        axes, from w_dot) and the products omega_i omega_j."""
+        st = self.reduced.stiffening
+        s = np.zeros(12)
+        if self.grounded:
+            s[:3] = -A.T @ g
+        else:
+            om = w[3:6]
+            s[:3] = A.T @ (w_dot[:3] - g)
+            s[3:6] = w_dot[3:6]
+            s[6:] = [om[0] * om[0], om[1] * om[1], om[2] * om[2], om[0] * om[1],
+                     om[1] * om[2], om[0] * om[2]]
+        return -np.tensordot(s, st.inertial, axes=1) @ a
+
     def elastic_forces(self, a, ad) -> np.ndarray:
         """-K a - D a_dot on the modal rows."""
         return -self.stiffness * a - self.damping @ ad

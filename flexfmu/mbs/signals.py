@@ -77,6 +77,34 @@ class Table:
 
 
 @dataclass(frozen=True)
+class SpinUp:
+    """The spin-up angle of Simo & Vu-Quoc (1987) [rad]: the rate rises smoothly from 0 to
+    ``omega`` [rad/s] over ``ramp_time`` T [s] and stays there,
+    theta = (omega/T) (t^2/2 + (T/(2 pi))^2 (cos(2 pi t/T) - 1)) for 0 <= t <= T and
+    omega (t - T/2) after (0 before t = 0); rate and curvature are continuous."""
+    omega: float
+    ramp_time: float
+
+    def __call__(self, t, inputs):
+        w, T = self.omega, self.ramp_time
+        if t <= 0.0:
+            return 0.0
+        if t >= T:
+            return w * (t - T / 2)
+        return w / T * (t * t / 2 + (T / (2 * np.pi)) ** 2 * (np.cos(2 * np.pi * t / T) - 1))
+
+    def rate(self, t):
+        w, T = self.omega, self.ramp_time
+        if t <= 0.0:
+            return 0.0
+        return w if t >= T else w / T * (t - T / (2 * np.pi) * np.sin(2 * np.pi * t / T))
+
+    def curvature(self, t):
+        w, T = self.omega, self.ramp_time
+        return 0.0 if t <= 0.0 or t >= T else w / T * (1 - np.cos(2 * np.pi * t / T))
+
+
+@dataclass(frozen=True)
 class Input(_Held):
     """A named external input (an FMU input or a controller output), held between updates."""
     name: str

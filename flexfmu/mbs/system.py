@@ -7,6 +7,7 @@ with q = (r, A, a) per body on the Lie group R^3 x SO(3) x R^m and w = (r_dot, o
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -15,7 +16,7 @@ from scipy.linalg import lapack
 from ..errors import SolverError
 from .body import BodyModel
 from .joints import EQUATIONS as EQUATIONS_OF
-from .joints import Joint, coordinate, n_equations, primitives
+from .joints import Joint, JointKind, coordinate, n_equations, primitives
 from .markers import Marker, MarkerKinematics
 from .rotations import expm_so3
 
@@ -39,6 +40,7 @@ class System:
     joints: list[Joint] = field(default_factory=list)
     loads: list = field(default_factory=list)
     gravity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    stiffening: bool = False     # the flexible bodies' first-order geometric stiffening
 
     def __post_init__(self):
         sizes = [b.n_dof for b in self.bodies]
@@ -119,8 +121,10 @@ class System:
             blocks = primitives(joint.kind, si, sj)
             if joint.motion is not None:
                 value, Ji, Jj = coordinate(joint.kind, si, sj)
-                blocks.append((np.array([value - joint.motion(t, inputs or {})]),
-                               Ji[None, :], Jj[None, :]))
+                error = value - joint.motion(t, inputs or {})
+                if joint.kind is JointKind.REVOLUTE:   # the angle is known modulo 2 pi
+                    error = math.remainder(error, 2 * math.pi)
+                blocks.append((np.array([error]), Ji[None, :], Jj[None, :]))
             for values, Ji, Jj in blocks:
                 k = values.size
                 phi[row:row + k] = values
@@ -174,6 +178,20 @@ class System:
             return M, None
         return M, f + self.load_forces(q, w, t, inputs, states)
 
+    def stiffening_forces(self, q: Configuration, w: np.ndarray, w_dot: np.ndarray) -> np.ndarray:
+        """The geometric stiffening forces (n,) on the modal rows at velocities w and
+        accelerations w_dot (zero when stiffening is off). They depend on the
+        accelerations, so the integrators add them to the residual of the step."""
+        f = np.zeros(self.n)
+        if not self.stiffening:
+            return f
+        for b, body in enumerate(self.bodies):
+            if body.n_modes:
+                s = self.body_slice(b)
+                f[s.stop - body.n_modes:s.stop] = body.stiffening_forces(
+                    q.A[b], q.a[b], w[s], w_dot[s], self.gravity)
+        return f
+
     def load_forces(self, q: Configuration, w, t: float, inputs, states=None) -> np.ndarray:
         """The applied loads' generalized forces Q_loads (n,)."""
         states = self.marker_states(q) if states is None else states
@@ -201,10 +219,15 @@ class System:
         M, f = self.mass_and_forces(q, w, t, inputs, states)
         _, J = self.constraints(q, states, t, inputs)
         if J.shape[0] == 0:
-            return solve_index1(M, J, f, np.zeros(0), t)
-        jdot = self.rate_along(q, w, lambda qq: self.constraints(qq, t=t, inputs=inputs)[1])
-        jdot_w = jdot @ w + self.constraint_time_derivatives(t, inputs)[1]
-        return solve_index1(M, J, f, -jdot_w, t)
+            jdot_w = np.zeros(0)
+        else:
+            jdot = self.rate_along(q, w, lambda qq: self.constraints(qq, t=t, inputs=inputs)[1])
+            jdot_w = jdot @ w + self.constraint_time_derivatives(t, inputs)[1]
+        w_dot, lam = solve_index1(M, J, f, -jdot_w, t)
+        if self.stiffening:        # the stiffening at the accelerations without it: the
+            # first-order term's own first order (one fixed-point pass)
+            w_dot, lam = solve_index1(M, J, f + self.stiffening_forces(q, w, w_dot), -jdot_w, t)
+        return w_dot, lam
 
     def input_jump(self, q: Configuration, w: np.ndarray, t: float, before: dict, after: dict,
                    evaluated=None):

@@ -10,7 +10,8 @@ same span: V solves the reduced eigenproblem diag(omega^2) V = (I + P) V Lambda,
 modal quantity is written in the coordinates q = V q'. The span, and with it the kinematics,
 is unchanged.
 
-Against the same rigid body held by a weld constraint, the one difference is that the
+Its d'Alembert force joins the body's geometric-stiffening load cases at the node (see
+:mod:`.stiffening`). Against the same rigid body held by a weld constraint, the one difference is that the
 lumped inertia J_p keeps its body-axes orientation instead of turning with the node's
 elastic rotation: a term of order |Psi_k q| |J_p| in the energy.
 """
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import warnings
 
 import numpy as np
 import scipy.linalg as sla
@@ -72,10 +74,19 @@ def lump_point_mass(body: ReducedBody, node: int, mass: float,
     omega2 = np.maximum(omega2, 0.0)
     inv = add_invariants(body.invariants,
                          point_invariants(body.coords[node], np.vstack([phi, psi]), mass, inertia))
+    stiffening = body.stiffening
+    if stiffening is not None:
+        with_mass = stiffening.with_point_mass(node, body.coords[node], mass)
+        if with_mass is None:
+            warnings.warn(f"{body.name}: the {mass:g} kg lumped at node {body.node_ids[node]} "
+                          "adds no geometric stiffening: only interface nodes carry it",
+                          stacklevel=2)
+        stiffening = (with_mass or stiffening).in_basis(V)
     digest = hashlib.sha256(f"{body.source_hash} lumped {node} {mass!r} ".encode()
                             + np.ascontiguousarray(inertia).tobytes()).hexdigest()
     return dataclasses.replace(
         body, source_hash=digest, frequencies_hz=np.sqrt(omega2) / (2 * np.pi), stiffness=omega2,
         damping=V.T @ body.damping @ V, modes_t=body.modes_t @ V, modes_r=body.modes_r @ V,
         invariants=change_modal_basis(inv, V),
-        stress={k: (v if k.endswith("_centres") else v @ V) for k, v in body.stress.items()})
+        stress={k: (v if k.endswith("_centres") else v @ V) for k, v in body.stress.items()},
+        stiffening=stiffening)

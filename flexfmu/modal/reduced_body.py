@@ -22,8 +22,9 @@ from ..fe.selection import fix
 from .craig_bampton import craig_bampton
 from .damping import Damping
 from .invariants import Invariants, inertia_invariants
+from .stiffening import Stiffening, stiffening_terms
 
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
 
 
 @dataclass(frozen=True)
@@ -71,6 +72,7 @@ class ReducedBody:
     supported : the FE model had supports (a structure fixed to ground)
     invariants : Invariants
     stress : dict name -> array, modal stress shapes per element group (see the groups)
+    stiffening : the first-order geometric stiffening terms (:mod:`.stiffening`), or None
     """
 
     name: str
@@ -87,6 +89,7 @@ class ReducedBody:
     supported: bool
     invariants: Invariants
     stress: dict
+    stiffening: Stiffening | None = None
 
     @property
     def n_modes(self) -> int:
@@ -105,6 +108,10 @@ class ReducedBody:
             **self.invariants.as_arrays("inv_"),
             **{"stress_" + k: v for k, v in self.stress.items()},
         }
+        if self.stiffening is not None:
+            arrays.update(stiffening_inertial=self.stiffening.inertial,
+                          stiffening_nodal=self.stiffening.nodal,
+                          stiffening_nodes=self.stiffening.nodes)
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz")
         os.close(fd)
@@ -134,7 +141,10 @@ class ReducedBody:
                 damping=d["damping"], modes_t=d["modes_t"], modes_r=d["modes_r"],
                 has_rotation=d["has_rotation"], supported=bool(d["supported"]),
                 invariants=Invariants.from_arrays(d, "inv_"),
-                stress={k[7:]: v for k, v in d.items() if k.startswith("stress_")})
+                stress={k[7:]: v for k, v in d.items() if k.startswith("stress_")},
+                stiffening=Stiffening(d["stiffening_inertial"], d["stiffening_nodal"],
+                                      d["stiffening_nodes"])
+                if "stiffening_inertial" in d else None)
         except KeyError as exc:
             raise InputError("reduced body file lacks a field", where=str(path),
                              field=str(exc), value=None) from None
@@ -144,6 +154,11 @@ class ReducedBody:
             if getattr(body, name).shape != shape:
                 raise InputError(f"has shape {getattr(body, name).shape}, expected {shape}",
                                  where=str(path), field=name, value=None)
+        st = body.stiffening
+        if st is not None and (st.inertial.shape != (12, m, m) or
+                               st.nodal.shape != (st.nodes.size, 3, m, m)):
+            raise InputError("stiffening terms of the wrong shape", where=str(path),
+                             field="stiffening_inertial", value=list(st.inertial.shape))
         return body
 
 
@@ -204,6 +219,9 @@ def reduce(model: FEModel, reduction: Reduction = Reduction()) -> ReducedBody:
     modes = craig_bampton(held, interface, reduction.n_modes,
                           max_frequency_hz=reduction.max_frequency_hz)
     shapes = modes.shapes
+    all_interface = np.asarray(reduction.interface, dtype=np.int64)
+    reference = reduction.frame if reduction.frame is not None else \
+        (int(all_interface[0]) if all_interface.size else None)
     return ReducedBody(
         name=model.name, source_hash=source_hash(model, reduction), node_ids=model.node_ids,
         coords=model.coords, interface_nodes=np.asarray(reduction.interface, dtype=np.int64),
@@ -212,4 +230,5 @@ def reduce(model: FEModel, reduction: Reduction = Reduction()) -> ReducedBody:
         modes_t=node_vectors(model, shapes, slice(0, 3)),
         modes_r=node_vectors(model, shapes, slice(3, 6)),
         has_rotation=(model.dof_table[:, 3:] >= 0).any(axis=1), supported=bool(model.fixed.any()),
-        invariants=inertia_invariants(model, shapes), stress=stress_shapes(model, shapes))
+        invariants=inertia_invariants(model, shapes), stress=stress_shapes(model, shapes),
+        stiffening=stiffening_terms(model, shapes, reference, all_interface))

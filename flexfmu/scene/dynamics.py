@@ -67,7 +67,8 @@ class SolverSpec:
     (``flexfmu.sim.compile``); ``coordinates``: which tree joints get joint coordinates
     (``auto``: where that is cheaper, ``joint``: all that can, ``absolute``: none);
     ``kernel``: what steps generalized-alpha (``native``: the compiled kernel, ``python``: the
-    reference path, ``auto``: the kernel where it covers the scene)."""
+    reference path, ``auto``: the kernel where it covers the scene); ``stiffening``: the
+    flexible bodies' first-order geometric stiffening (:mod:`flexfmu.modal.stiffening`)."""
     method: str = "auto"
     step: float = 1e-3
     rho_inf: float = 0.8
@@ -81,6 +82,7 @@ class SolverSpec:
     shortcuts: bool = True
     coordinates: str = "auto"
     kernel: str = "auto"                   # native, python, or auto: native where it covers
+    stiffening: bool = False
 
 
 @dataclass(frozen=True)
@@ -112,7 +114,7 @@ def read_attachment(t: Table, body_key="body", at_key="at") -> Attachment:
 
 
 def read_signal(t: Table):
-    kind = t.string("type", choices=("constant", "step", "sine", "table", "input"))
+    kind = t.string("type", choices=("constant", "step", "sine", "table", "spinup", "input"))
     if kind == "constant":
         s = signals.Constant(t.number("value"))
     elif kind == "step":
@@ -125,6 +127,8 @@ def read_signal(t: Table):
         if len(times) != len(values) or len(times) < 1 or any(b <= a for a, b in zip(times, times[1:])):
             raise t.error("times", "needs as many strictly increasing times as values", times)
         s = signals.Table(tuple(times), tuple(values))
+    elif kind == "spinup":
+        s = signals.SpinUp(t.number("omega"), t.number("ramp_time", positive=True))
     else:
         s = signals.Input(t.string("name"))
     t.done()
@@ -211,7 +215,8 @@ def read_solver(t: Table | None) -> SolverSpec:
                       t.number("tolerance", None, positive=True),
                       t.boolean("reuse_jacobian", False), t.boolean("shortcuts", True),
                       t.string("coordinates", "auto", choices=("auto", "joint", "absolute")),
-                      t.string("kernel", "auto", choices=("auto", "native", "python")))
+                      t.string("kernel", "auto", choices=("auto", "native", "python")),
+                      t.boolean("stiffening", False))
     if spec.rho_inf > 1:
         raise t.error("rho_inf", "must lie in [0, 1]", spec.rho_inf)
     t.done()

@@ -83,6 +83,8 @@ def coverage(plant) -> list[str]:
         reasons.append(f"the method {method!r} (the kernel integrates by generalized-alpha)")
     if isinstance(plant.integrated, JointCoordinates) and solver.coordinates == "joint":
         reasons.append('coordinates = "joint" (the kernel works in absolute coordinates)')
+    if plant.system.stiffening:
+        reasons.append("geometric stiffening (it runs in the Python path)")
     for name, plan in plant.sensor_plans.items():
         if plan.kind not in SENSOR_KINDS:
             reasons.append(f"the {plan.kind} sensor {name!r}")
@@ -117,6 +119,8 @@ class _Signals:
             return 3, offset, len(signal.times), []
         if isinstance(signal, S.Input):
             return 4, self.inputs.index(signal.name), 0, []
+        if isinstance(signal, S.SpinUp):
+            return 5, 0, 0, [signal.omega, signal.ramp_time]
         raise InputError("this signal type has no native form", field="signal",
                          value=type(signal).__name__)
 

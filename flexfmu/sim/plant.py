@@ -234,7 +234,15 @@ def build_plant(scene: Scene, *, cache_dir=None, reduced: dict | None = None) ->
     sensor_markers = {s.name: bld.marker(s.where, field_name=f"sensors.{s.name}.at")
                       for s in scene.sensors
                       if s.kind in ("position", "velocity", "acceleration", "displacement")}
-    system = System(bld.bodies, bld.markers, joints, loads, np.asarray(scene.gravity, float))
+    if scene.solver.stiffening:
+        for body in bld.bodies:
+            if body.n_modes and body.reduced.stiffening is None:
+                raise InputError("this body has no geometric stiffening terms: only beam "
+                                 "elements carry them, and the body needs a node to hold it "
+                                 "at (a frame or interface node, or supports)", where=scene.file,
+                                 field=f"bodies.{body.name}", value=None)
+    system = System(bld.bodies, bld.markers, joints, loads, np.asarray(scene.gravity, float),
+                    stiffening=scene.solver.stiffening)
     q0 = system.initial_configuration(np.array(bld.positions))
     removed = remove_redundant(system, q0)
     q0, w0 = assemble(system, q0, np.zeros(system.n), inputs=scene.inputs)
@@ -245,7 +253,9 @@ def build_plant(scene: Scene, *, cache_dir=None, reduced: dict | None = None) ->
                                   undeformed) for s in scene.sensors}
     sensors = {name: _evaluator(plan, system) for name, plan in plans.items()}
     shortcuts = [lump.describe() for lump in bld.lumps]
-    tree = choose_tree(system, scene.solver.coordinates) if scene.solver.shortcuts else []
+    # the stiffening forces need the absolute accelerations: no joint coordinates with them
+    tree = choose_tree(system, scene.solver.coordinates) \
+        if scene.solver.shortcuts and not scene.solver.stiffening else []
     integrated = JointCoordinates(system, tree, q0) if tree else system
     shortcuts += [f"joint {joint.name!r} ({joint.kind.value}) in joint coordinates: "
                   f"{len(joint.equations)} constraint equations gone" for joint, _, _ in tree]

@@ -374,9 +374,13 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
     if (!p->signals) goto memory;
     for (int k = 0; k < p->n_signals; ++k) {
         fx_signal *s = &p->signals[k];
-        if (!in_range(r, "signal kind", signal_i[3 * k], 0, 5)) goto fail;
+        if (!in_range(r, "signal kind", signal_i[3 * k], 0, 6)) goto fail;
         s->kind = (int)signal_i[3 * k];
         s->data = signal_f + 4 * k;
+        if (s->kind == FX_SPINUP && !(s->data[1] > 0)) {
+            bad(r, "spin-up signal %d has a ramp time that is not > 0", k);
+            goto fail;
+        }
         if (s->kind == FX_INPUT) {
             if (!in_range(r, "signal input index", signal_i[3 * k + 1], 0, p->n_inputs)) goto fail;
             s->index = (int)signal_i[3 * k + 1];

@@ -48,7 +48,9 @@ typedef struct {
     const double *data;
 } fx_load;
 
-enum { FX_CONSTANT = 0, FX_STEP = 1, FX_SINE = 2, FX_TABLE = 3, FX_INPUT = 4 };
+#define FX_PI 3.14159265358979323846
+
+enum { FX_CONSTANT = 0, FX_STEP = 1, FX_SINE = 2, FX_TABLE = 3, FX_INPUT = 4, FX_SPINUP = 5 };
 typedef struct {
     int kind, index, count;
     const double *data;

@@ -161,6 +161,13 @@ double fx_signal_value(const fx_plant *p, int k, double t, const double *inputs)
         return d[3] + d[0] * sin(d[1] * t + d[2]);
     case FX_INPUT:
         return inputs[s->index];
+    case FX_SPINUP: { /* signals.SpinUp */
+        double w = d[0], T = d[1];
+        if (t <= 0.0) return 0.0;
+        if (t >= T) return w * (t - T / 2);
+        return w / T *
+               (t * t / 2 + (T / (2 * FX_PI)) * (T / (2 * FX_PI)) * (cos(2 * FX_PI * t / T) - 1));
+    }
     case FX_TABLE: { /* np.interp: held beyond the ends */
         const double *times = d, *values = d + s->count;
         int n = s->count;
@@ -186,6 +193,8 @@ double fx_signal_curvature(const fx_plant *p, int k, double t)
     const fx_signal *s = &p->signals[k];
     const double *d = s->data;
     if (s->kind == FX_SINE) return -d[0] * d[1] * d[1] * sin(d[1] * t + d[2]);
+    if (s->kind == FX_SPINUP && t > 0.0 && t < d[1])
+        return d[0] / d[1] * (1 - cos(2 * FX_PI * t / d[1]));
     return 0.0;
 }
 
@@ -519,7 +528,9 @@ void fx_constraints(fx_instance *in, double t, const double *inputs, double *phi
                 vec_mat(zi, sj->Jp, nj, Jj);
                 value = zi[0] * d[0] + zi[1] * d[1] + zi[2] * d[2];
             }
-            put_row(in, row++, value - fx_signal_value(p, j->motion, t, inputs), j, Ji, Jj);
+            double error = value - fx_signal_value(p, j->motion, t, inputs);
+            if (j->kind == FX_REVOLUTE) error = remainder(error, 2 * FX_PI); /* modulo 2 pi */
+            put_row(in, row++, error, j, Ji, Jj);
         }
     }
     for (int k = 0; k < p->n_active; ++k) {

@@ -1,0 +1,140 @@
+"""First-order geometric stiffening of a reduced body, from its FE model.
+
+Linear floating-frame bodies miss the stiffness that the stress of the frame's motion
+gives a body: a spinning blade's centrifugal tension, a pendulum's pull on its tip mass.
+The first-order terms (the Standard Input Data's Ct, Cr, Oe and phi of order 1; Wallrapp
+1994; Schwertassek & Wallrapp, Dynamik flexibler Mehrkoerpersysteme, sec. 6.4) come from
+unit load cases, each computed once at reduction:
+
+    the d'Alembert load of a unit intensity s_c of the frame's motion, F_c = -M v_c, with
+    v_c the field of   a_i      (frame acceleration minus gravity, body axes): e_i
+                       alpha_i  (angular acceleration): e_i x x
+                       omega_i omega_j (centrifugal, xx yy zz xy yz xz): (E_ij - tr(E_ij) I) x
+    and a unit force along body axis i at each interface node,
+
+solved statically with the body held at its reference node (K u_c = F_c), whose axial
+forces N_e,c give the geometric stiffness K_G,c = sum_e N_e,c K_G,e; projected on the
+modes, G_c = Phi^T K_G,c Phi. At run time the modal stiffness is K + sum_c s_c(t) G_c.
+An equilibrated set of loads (the motion's inertia with the joint forces that cause it)
+stresses the body the same whichever node holds it; loads at the reference node give no
+stress. Only beam elements carry a geometric stiffness here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from ..fe.model import FEModel
+from .invariants import rotation_field, translation_vectors
+
+CASES = ("a_x", "a_y", "a_z", "alpha_x", "alpha_y", "alpha_z",
+         "omega_xx", "omega_yy", "omega_zz", "omega_xy", "omega_yz", "omega_xz")
+# the centrifugal cases' E_ij: omega omega^T = sum_c omega_i omega_j E_ij
+PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (1, 2), (0, 2))
+
+
+def centrifugal_fields(points: np.ndarray) -> np.ndarray:
+    """(6, N, 3): (E_ij - tr(E_ij) I) x at ``points`` (N, 3) for the six products."""
+    out = np.zeros((6, points.shape[0], 3))
+    for c, (i, j) in enumerate(PAIRS):
+        E = np.zeros((3, 3))
+        E[i, j] = E[j, i] = 1.0
+        out[c] = points @ (E - np.trace(E) * np.eye(3)).T
+    return out
+
+
+def case_fields(points: np.ndarray) -> np.ndarray:
+    """(12, N, 3): the field v_c of each of CASES at ``points`` (N, 3) [m per unit s_c]."""
+    N = points.shape[0]
+    out = np.zeros((12, N, 3))
+    for i in range(3):
+        out[i, :, i] = 1.0
+        e = np.zeros(3)
+        e[i] = 1.0
+        out[3 + i] = np.cross(e, points)
+    out[6:] = centrifugal_fields(points)
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class Stiffening:
+    """G_c for the unit intensities of CASES, ``inertial`` (12, m, m) [kg], and for a unit
+    force [N] along each body axis at the nodes ``nodes`` (k,), ``nodal`` (k, 3, m, m)
+    [m]; modal stiffness K + sum_c s_c G_c."""
+
+    inertial: np.ndarray
+    nodal: np.ndarray
+    nodes: np.ndarray
+
+    def in_basis(self, V: np.ndarray) -> "Stiffening":
+        """The same terms in the modal coordinates q' with q = V q'."""
+        return Stiffening(np.einsum("ik,cij,jl->ckl", V, self.inertial, V),
+                          np.einsum("ik,ncij,jl->nckl", V, self.nodal, V), self.nodes)
+
+    def with_point_mass(self, node: int, point: np.ndarray, mass: float) -> "Stiffening":
+        """The terms with a point mass [kg] at ``point`` (3,) on node index ``node``: its
+        d'Alembert force -m v_c(point) per unit s_c acts at the node. A node without
+        unit-force cases adds nothing (None is returned, for the caller to report)."""
+        where = np.flatnonzero(self.nodes == node)
+        if not where.size:
+            return None
+        fields = case_fields(np.asarray(point, float)[None, :])[:, 0, :]     # (12, 3)
+        added = -mass * np.einsum("ci,ikl->ckl", fields, self.nodal[where[0]])
+        return Stiffening(self.inertial + added, self.nodal, self.nodes)
+
+
+def stiffening_terms(model: FEModel, modes: np.ndarray, reference: int | None,
+                     interface: np.ndarray) -> Stiffening | None:
+    """The first-order terms of ``model`` with mode shapes ``modes`` (n, m), held at node
+    index ``reference`` (or on its own supports); None where no element group has a
+    geometric stiffness or the body has no node to hold it at."""
+    groups = [g for g in model.elements if hasattr(g, "geometric_stiffness")]
+    if not groups or (reference is None and not model.fixed.any()):
+        return None
+    n = model.n_dof
+    held = model.fixed.copy()
+    if reference is not None and not model.fixed.any():
+        held[model.dof_table[reference][model.dof_table[reference] >= 0]] = True
+    free = np.flatnonzero(~held)
+    M = model.mass.tocsr()
+    positions = np.zeros((model.n_nodes, 3, 1))
+    positions[:, :, 0] = model.coords
+    x_field = rotation_field(model, positions)          # (n, 3, 1): e_i x x at translations
+    R0 = x_field[:, :, 0].copy()
+    rot = model.dofs[:, 1] >= 3
+    R0[rot, model.dofs[rot, 1] - 3] = 1.0
+    translations = model.dofs[:, 1] < 3
+    centrifugal = np.zeros((n, 6))
+    fields = centrifugal_fields(model.coords)          # (6, N, 3)
+    centrifugal[translations] = fields[:, model.dofs[translations, 0],
+                                       model.dofs[translations, 1]].T
+    V = np.column_stack([translation_vectors(model), R0, centrifugal])    # (n, 12)
+    interface = np.asarray(interface, dtype=np.int64)
+    nodal = np.zeros((n, 3 * interface.size))
+    for k, node in enumerate(interface):
+        for i in range(3):
+            row = model.dof_table[node, i]
+            if row >= 0:
+                nodal[row, 3 * k + i] = 1.0
+    loads = np.column_stack([-(M @ V), nodal])
+    u = np.zeros_like(loads)
+    K = model.stiffness.tocsc()[free][:, free]
+    u[free] = spla.splu(sp.csc_matrix(K)).solve(loads[free])
+    G = np.zeros((loads.shape[1], modes.shape[1], modes.shape[1]))
+    for g in groups:
+        conn = np.asarray(g.connectivity)
+        rows = model.dof_table[conn].reshape(conn.shape[0], -1)            # (E, 12)
+        present = rows >= 0
+        u_e = np.where(present[:, :, None], u[np.maximum(rows, 0)], 0.0)
+        phi_e = np.where(present[:, :, None], modes[np.maximum(rows, 0)], 0.0)
+        N = g.axial_forces(model.coords, u_e)                             # (E, cases)
+        projected = np.einsum("eik,eij,ejl->ekl", phi_e, g.geometric_stiffness(model.coords),
+                              phi_e, optimize=True)                        # (E, m, m)
+        G += np.einsum("ec,ekl->ckl", N, projected)
+    G = 0.5 * (G + G.transpose(0, 2, 1))
+    m = modes.shape[1]
+    return Stiffening(G[:12], G[12:].reshape(interface.size, 3, m, m), interface)

@@ -1,0 +1,187 @@
+"""First-order geometric stiffening: the reduction's load cases against beam theory, and
+the run-time term against the reduction's."""
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+from scipy.integrate import quad
+from scipy.optimize import brentq
+
+from flexfmu.errors import InputError
+from flexfmu.fe import BeamSection, Material, straight_beam
+from flexfmu.modal.reduced_body import ReducedBody, Reduction, reduce
+from flexfmu.modal.stiffening import CASES
+from flexfmu.scene import load_scene
+from flexfmu.sim.plant import build_plant
+from flexfmu.sim.run import simulate
+from conftest import SCENARIOS
+
+L = 2.0
+SECTION = BeamSection.rectangle(height_y=0.1, width_z=0.01)
+STEEL = Material(7700.0, 207e9, 0.3)
+
+
+def cantilever(elements: int, n_modes: int = 6, *, tip: bool = False) -> ReducedBody:
+    """The uniform beam along x clamped at its root, which holds the frame: its normal
+    modes, and with ``tip`` the tip's constraint modes too (and its unit-force cases)."""
+    fe = straight_beam([0, 0, 0], [L, 0, 0], elements, SECTION, STEEL, rotary_inertia=False)
+    interface = (0, elements) if tip else (0,)
+    return reduce(fe, Reduction(interface=interface, n_modes=n_modes, frame=0))
+
+
+def shape_integral(n: int, weight) -> float:
+    """int_0^1 weight(x) phi_n'(x)^2 dx / int_0^1 phi_n^2 dx for the exact mode n of the
+    uniform cantilever of unit length."""
+    root = brentq(lambda b: np.cos(b) * np.cosh(b) + 1, (n - 0.5) * np.pi - 0.6,
+                  (n - 0.5) * np.pi + 0.6)
+    s = (np.cosh(root) + np.cos(root)) / (np.sinh(root) + np.sin(root))
+    phi = lambda x: np.cosh(root * x) - np.cos(root * x) - s * (np.sinh(root * x) - np.sin(root * x))
+    slope = lambda x: root * (np.sinh(root * x) + np.sin(root * x)
+                              - s * (np.cosh(root * x) - np.cos(root * x)))
+    num = quad(lambda x: weight(x) * slope(x) ** 2, 0, 1, limit=200)[0]
+    return num / quad(lambda x: phi(x) ** 2, 0, 1, limit=200)[0]
+
+
+def southwell(n: int) -> float:
+    """The Southwell coefficient of cantilever mode n: omega^2 = omega_0^2 + K Omega^2 for
+    spin Omega about an axis through the root, K = int (L^2 - x^2)/2 phi'^2 / int phi^2."""
+    return shape_integral(n, lambda x: 0.5 * (1 - x * x))
+
+
+def flap_modes(body: ReducedBody) -> list:
+    """Indices of the modes that bend out of plane (along z), lowest first."""
+    return [k for k in range(body.n_modes)
+            if np.abs(body.modes_t[:, 2, k]).max() > 10 * np.abs(body.modes_t[:, :2, k]).max()]
+
+
+def test_centrifugal_stiffening_gives_the_southwell_coefficients():
+    """Spin about z: G of omega_z^2 on the flap modes (unit modal mass) is the Southwell
+    coefficient (1.1933, 6.4782, 17.860; exact mode shapes), to 1e-3 at 40 elements, the
+    error falling at O(h^2)."""
+    errors = {}
+    for elements in (20, 40):
+        body = cantilever(elements, n_modes=8)
+        G = body.stiffening.inertial[CASES.index("omega_zz")]
+        flaps = flap_modes(body)[:3]
+        errors[elements] = np.array([G[k, k] / southwell(i + 1) - 1 for i, k in enumerate(flaps)])
+    assert np.abs(errors[40]).max() < 1e-3
+    assert np.all(errors[20] / errors[40] > 3.5)
+
+
+def test_a_tip_compression_buckles_the_cantilever_at_eulers_load():
+    """K - P G_tip = 0: the compressive tip load that buckles the cantilever, P = pi^2 E I
+    / (4 L^2) about the weak axis, within 0.1 % (a Ritz bound from above)."""
+    body = cantilever(20, tip=True)
+    tip = int(np.flatnonzero(body.stiffening.nodes == 20)[0])
+    G = body.stiffening.nodal[tip, 0]                   # unit tension along x at the tip
+    mu = sla.eigh(G, np.diag(body.stiffness), eigvals_only=True)   # G v = (1/P) K v
+    euler = np.pi**2 * STEEL.youngs_modulus * SECTION.iy / (4 * L**2)
+    assert 1 / mu.max() == pytest.approx(euler, rel=1e-3) and 1 / mu.max() >= euler
+
+
+def test_an_acceleration_along_the_beam_compresses_it_by_the_mass_beyond_each_section():
+    """The a_x case (the frame accelerating along the beam, or gravity along -x): its
+    d'Alembert load, -rho A per length along x, leaves the beam held at the root with
+    N(x) = -rho A (L - x); on the flap modes (unit modal mass) G = -int (L - x) phi'^2 /
+    int phi^2 = -(1/L) int_0^1 (1 - x) phi'^2 / int_0^1 phi^2 with the exact modes, to 1e-3
+    at 40 elements."""
+    body = cantilever(40)
+    G = body.stiffening.inertial[CASES.index("a_x")]
+    for i, k in enumerate(flap_modes(body)[:3]):
+        assert G[k, k] == pytest.approx(-shape_integral(i + 1, lambda x: 1 - x) / L, rel=1e-3)
+
+
+def test_spinning_beam_under_a_flap_load_settles_at_the_stiffened_deflection(tmp_path):
+    """A cantilever on a hub spun up to 10 rad/s about z in 1 s, a 10 N tip force along z:
+    the damped run settles where (K + Omega^2 G_zz) q = Phi^T F (the run-time term is the
+    reduction's), 40 % less deflected than without the spin's tension, and without
+    stiffening at the unstiffened deflection."""
+    text = f"""
+[scene]
+name = "spinning_beam"
+
+[materials.steel]
+density = 7700.0
+youngs_modulus = 207e9
+poisson_ratio = 0.3
+
+[bodies.beam]
+type = "flexible"
+[bodies.beam.fe]
+mesh = "beam"
+material = "steel"
+start = [0.0, 0.0, 0.0]
+end = [{L}, 0.0, 0.0]
+elements = 20
+section = {{ shape = "rectangle", height_y = 0.1, width_z = 0.01 }}
+rotary_inertia = false
+[bodies.beam.modes]
+interface = ["start", "end"]
+frame = "start"
+count = 4
+damping = {{ ratio = 0.5 }}
+
+[[joints]]
+name = "hub"
+type = "revolute"
+body_i = "ground"
+body_j = "beam"
+at = [0.0, 0.0, 0.0]
+axis = [0.0, 0.0, 1.0]
+motion = {{ type = "spinup", omega = 10.0, ramp_time = 1.0 }}
+
+[[loads]]
+name = "flap"
+type = "force"
+body = "beam"
+at = [{L}, 0.0, 0.0]
+direction = [0.0, 0.0, 1.0]
+signal = {{ type = "constant", value = 10.0 }}
+
+[[sensors]]
+name = "tip_z"
+type = "position"
+body = "beam"
+at = [{L}, 0.0, 0.0]
+component = "z"
+
+[solver]
+step = 1e-3
+stiffening = STIFFENING
+
+[output]
+end_time = 3.0
+interval = 1e-2
+"""
+    settled = {}
+    for on in (True, False):
+        path = tmp_path / f"spin_{on}.toml"
+        path.write_text(text.replace("STIFFENING", "true" if on else "false"))
+        scene = load_scene(path)
+        r = simulate(scene)
+        settled[on] = r.values["tip_z"][-1]
+        assert np.ptp(r.values["tip_z"][r.t >= 2.5]) < 1e-3 * abs(settled[on])
+    body = build_plant(load_scene(tmp_path / "spin_True.toml")).system.bodies[0]
+    G = body.reduced.stiffening.inertial[CASES.index("omega_zz")]
+    tip = body.reduced.modes_t[20]                                # (3, m)
+    K = np.diag(body.stiffness)
+    stiffened = tip[2] @ np.linalg.solve(K + 100.0 * G, 10.0 * tip[2])
+    plain = tip[2] @ np.linalg.solve(K, 10.0 * tip[2])
+    assert settled[True] == pytest.approx(stiffened, rel=2e-3)
+    assert settled[False] == pytest.approx(plain, rel=2e-3)
+    assert 0.55 < stiffened / plain < 0.65        # mode 1 alone: 173 / (173 + 1.19 * 100)
+
+
+def test_stiffening_needs_the_terms_and_runs_in_the_python_path(tmp_path):
+    scene = SCENARIOS / "plate_gravity.toml"
+    path = tmp_path / "plate.toml"
+    text = scene.read_text()
+    path.write_text(text.replace("[solver]", "[solver]\nstiffening = true") if "[solver]" in text
+                    else text + "\n[solver]\nstiffening = true\n")
+    with pytest.raises(InputError, match=r"bodies\.plate = None: this body has no geometric"):
+        build_plant(load_scene(path))
+    spin = tmp_path / "p2.toml"
+    spin.write_text((SCENARIOS / "pendulum_torque.toml").read_text().replace(
+        "rho_inf = 0.8", "rho_inf = 0.8\nstiffening = true"))
+    plant = build_plant(load_scene(spin))
+    assert plant.kernel is None and "geometric stiffening" in plant.engine
