@@ -7,7 +7,7 @@ import scipy.linalg as sla
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
-from flexfmu.errors import InputError
+from flexfmu.errors import FlexfmuError, InputError
 from flexfmu.fe import BeamSection, Material, straight_beam
 from flexfmu.modal.reduced_body import ReducedBody, Reduction, reduce
 from flexfmu.modal.stiffening import CASES
@@ -185,3 +185,28 @@ def test_stiffening_needs_the_terms_and_runs_in_the_python_path(tmp_path):
         "rho_inf = 0.8", "rho_inf = 0.8\nstiffening = true"))
     plant = build_plant(load_scene(spin))
     assert plant.kernel is None and "geometric stiffening" in plant.engine
+
+
+@pytest.mark.parametrize("omega", [6, 4])
+def test_spin_up_beam_against_the_geometrically_exact_chain(tmp_path, omega):
+    """R6 and R4 (SCENES.md): the scene's one body with stiffening against the same beam
+    as 8, 16, 32 welded segments, extrapolated (benchmarks/spinup.py; the chains converge at
+    order ~2, the finest within 1e-3 m of the extrapolation): v_tip within 1e-3 m and u_tip,
+    foreshortening included, within 1e-4 m over the 20 s (seen R6 5e-4 and 1.5e-5 m, R4
+    1.9e-4 and 5e-6 m). Without stiffening the same body diverges, as its first bending
+    frequency, 3.80 rad/s, lies below the spin."""
+    from benchmarks.spinup import reference, variant
+    ref = reference(omega, tmp_path)
+    assert 1.7 < ref["order"] < 2.5
+    r = simulate(load_scene(SCENARIOS / f"spinup_{omega}.toml"))
+    tip = np.array([r.values["v_tip"], r.values["u_tip"]])
+    deviation = np.abs(tip - ref["exact"]).max(axis=1)
+    assert deviation[0] < 1e-3 and deviation[1] < 1e-4
+    linear = tmp_path / "linear.toml"
+    linear.write_text(variant(omega, stiffening=False))
+    with pytest.warns(UserWarning, match="exceeds 10% of its size"):
+        try:
+            diverged = np.abs(simulate(load_scene(linear)).values["v_tip"]).max()
+        except FlexfmuError:
+            diverged = np.inf
+    assert diverged > 10.0

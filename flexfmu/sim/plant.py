@@ -272,7 +272,9 @@ class SensorPlan:
     node_displacement (body axes: ``data`` = the node's shape row), modal (``index`` = mode),
     joint_angle, joint_rate (markers ``marker``, ``other``), input (``name``), beam_stress
     (``data`` (2, 3, m)), shell_stress (``data`` (3, m)), acceleration, reaction (``index``
-    = active constraint row), energy (``name`` = component)."""
+    = active constraint row), energy (``name`` = component). With stiffening, position and
+    displacement sensors at an interface node add its foreshortening, body axes
+    u2_i = -a^T H_i a / 2 with ``foreshortening`` H (3, m, m) (see ``_foreshortening``)."""
 
     kind: str
     marker: int = -1
@@ -281,20 +283,40 @@ class SensorPlan:
     index: int = 0
     data: np.ndarray | None = None
     name: str = ""
+    foreshortening: np.ndarray | None = None
+
+
+def _foreshortening(system: System, marker: int):
+    """H (3, m, m) of a marker's node with stiffening on, else None: the geometric
+    stiffness of a unit force along body axis i at the node is the second-order
+    displacement it works on, u2_i = -a^T H_i a / 2 (the shortening of a bent beam along
+    its axis; virtual work on the unit-force case, :mod:`flexfmu.modal.stiffening`)."""
+    mk = system.markers[marker]
+    if not system.stiffening or mk.body < 0 or mk.node is None:
+        return None
+    st = system.bodies[mk.body].reduced.stiffening
+    where = np.flatnonzero(st.nodes == mk.node)
+    return st.nodal[where[0]] if where.size else None
 
 
 def _sensor_plan(spec, system: System, bld: _Builder, marker, joint_markers, undeformed):
     """The plan of one sensor; displacements are measured from ``undeformed``."""
     c = COMPONENTS.get(spec.component, 0)
-    if spec.kind in ("position", "velocity", "acceleration"):
+    if spec.kind in ("velocity", "acceleration"):
         return SensorPlan(spec.kind, marker=marker, index=c)
+    if spec.kind == "position":
+        return SensorPlan(spec.kind, marker=marker, index=c,
+                          foreshortening=_foreshortening(system, marker))
     if spec.kind == "displacement":
         mk = system.markers[marker]
+        H = _foreshortening(system, marker)
         if spec.frame == "body" and mk.node is not None:
             phi = system.bodies[mk.body].reduced.modes_t[mk.node][c]
-            return SensorPlan("node_displacement", body=mk.body, data=phi)
+            return SensorPlan("node_displacement", body=mk.body, index=c, data=phi,
+                              foreshortening=H)
         p0 = system.marker_position(undeformed, marker)[c]
-        return SensorPlan("displacement", marker=marker, index=c, data=np.array([p0]))
+        return SensorPlan("displacement", marker=marker, index=c, data=np.array([p0]),
+                          foreshortening=H)
     if spec.kind in ("joint_angle", "joint_rate"):
         i, j, kind = joint_markers[spec.joint]
         if kind is not JointKind.REVOLUTE:
@@ -319,6 +341,14 @@ def _sensor_plan(spec, system: System, bld: _Builder, marker, joint_markers, und
 def _evaluator(plan: SensorPlan, system: System):
     """The Python function of a Sample for a sensor plan."""
     kind, marker, c = plan.kind, plan.marker, plan.index
+    H = plan.foreshortening
+    if H is not None:                    # second-order displacement of the node, body axes
+        b = system.markers[marker].body if marker >= 0 else plan.body
+        shortening = lambda s: -0.5 * np.einsum("k,ikl,l->i", s.q.a[b], H, s.q.a[b])
+        if kind == "node_displacement":
+            return lambda s: float(plan.data @ s.q.a[b] + shortening(s)[c])
+        offset = 0.0 if kind == "position" else plan.data[0]
+        return lambda s: float(s.position(marker)[c] + (s.q.A[b] @ shortening(s))[c] - offset)
     if kind == "position":
         return lambda s: float(s.position(marker)[c])
     if kind == "velocity":
