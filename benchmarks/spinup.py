@@ -7,8 +7,9 @@ converges to the geometrically exact motion. Its tip in the hub frame from N = 8
 segments, extrapolated with the observed order (Richardson), is the reference; the
 difference between the finest chain and the extrapolation says how good it is. Against
 it: the scene's one body with stiffening, with 2, 4 and 8 fixed-interface modes (beside the
-tip's six constraint modes), and without stiffening (which diverges). Written: CSV of the
-deviations and run times, and the tip's history.
+tip's six constraint modes), and without stiffening (which diverges). Also what stiffening
+costs: P2 (5 s) in the native kernel with and without it, in one run. Written: CSV of the
+deviations and run times, the cost, and the tip's history.
 
     python -m benchmarks.spinup [--out benchmarks/results]
 """
@@ -98,6 +99,25 @@ def reference(omega: int, folder: Path) -> dict:
     return {"t": result.t, "tips": tips, "order": order, "exact": extrapolated}
 
 
+def stiffening_cost(repeats: int = 7) -> tuple[float, float]:
+    """The best of ``repeats`` wall times [s] of P2 (5 s, native kernel, plant built once)
+    without and with stiffening."""
+    from dataclasses import replace
+    from flexfmu.sim.plant import build_plant
+    scene = load_scene(ROOT / "scenarios" / "pendulum_torque.toml")
+    walls = []
+    for on in (False, True):
+        variant_scene = replace(scene, solver=replace(scene.solver, stiffening=on))
+        plant = build_plant(variant_scene)
+        best = np.inf
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            simulate(variant_scene, plant=plant)
+            best = min(best, time.perf_counter() - t0)
+        walls.append(best)
+    return walls[0], walls[1]
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
@@ -131,9 +151,17 @@ def main(argv=None) -> int:
     with (args.out / "spinup.csv").open("w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["scene", "model", "max_dev_v_tip_m", "max_dev_u_tip_m", "wall_s"])
-        w.writerows([s, m, f"{dv:.3e}", f"{du:.3e}", f"{wall:.2f}"] for s, m, dv, du, wall in rows)
+        w.writerows([s, m, f"{dv:.3e}", f"{du:.3e}", f"{wall:.3f}"] for s, m, dv, du, wall in rows)
     for row in rows:
-        print(f"{row[0]} {row[1]:34s} v {row[2]:.2e} m  u {row[3]:.2e} m  {row[4]:.1f} s")
+        print(f"{row[0]} {row[1]:34s} v {row[2]:.2e} m  u {row[3]:.2e} m  {row[4]:.2f} s")
+    plain, stiffened = stiffening_cost()
+    with (args.out / "spinup_cost.csv").open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["run", "wall_s", "per_step_us"])
+        w.writerows([name, f"{wall:.4f}", f"{wall / 5000 * 1e6:.2f}"]
+                    for name, wall in (("P2 native", plain), ("P2 native, stiffening", stiffened)))
+    print(f"P2 native: {plain / 5000 * 1e6:.2f} us per step, with stiffening "
+          f"{stiffened / 5000 * 1e6:.2f} us ({stiffened / plain:.2f}x)")
     _figure(histories, args.out / "spinup.png")
     return 0
 

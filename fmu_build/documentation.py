@@ -65,7 +65,7 @@ the next steps return fmi2Discard until a finite value is set; misuse of the FMI
 initialization) returns fmi2Error with a sentence in the log.</p>
 <h2>Running it</h2>
 <p>Platform: linux64; the binary needs only the C runtime (libc, libm). The plant is
-<code>resources/plant.img</code> (flexfmu plant image, format version 1).
+<code>resources/plant.img</code> (flexfmu plant image, format version 2).
 <code>sources/</code> holds the whole of it in C99 (the kernel and the FMI 2.0 wrapper, no
 other dependency): on another platform compile it into
 <code>binaries/&lt;platform&gt;/{e(ident)}</code>, e.g. <code>cc -std=c99 -O3 -shared -fPIC

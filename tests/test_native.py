@@ -42,8 +42,9 @@ def until(scene, end_time):
     return replace(scene, output=replace(scene.output, end_time=end_time))
 
 
-def assert_parity(scene, bound=PARITY):
-    """simulate() in the kernel and in Python: every sensor within bound of its peak."""
+def assert_parity(scene, bound=PARITY, residual=1e-13):
+    """simulate() in the kernel and in Python: every sensor within bound of its peak, and
+    their largest constraint residuals alike (to ``residual`` [m or rad])."""
     native_plant = build_plant(with_solver(scene, kernel="native"))
     assert native_plant.engine == "steps in the native kernel" or \
         native_plant.engine.startswith("steps in the native kernel (")
@@ -55,7 +56,7 @@ def assert_parity(scene, bound=PARITY):
         peak = max(np.abs(reference).max(), 1e-300)
         assert np.abs(native.values[name] - reference).max() <= bound * peak, name
     assert native.max_constraint_residual == pytest.approx(python.max_constraint_residual,
-                                                           rel=1e-3, abs=1e-13)
+                                                           rel=1e-3, abs=residual)
     return native, python
 
 
@@ -73,6 +74,21 @@ def test_structures_fixed_to_ground_by_generalized_alpha_match(name):
     integrate the grounded modal body and its point loads alike."""
     scene = until(load_scene(SCENARIOS / name), 0.05)
     assert_parity(with_solver(scene, method="generalized_alpha"))
+
+
+@pytest.mark.parametrize("name", ["spinup_6.toml", "spinup_4.toml"])
+def test_spin_up_beams_with_stiffening_and_foreshortening_match(name):
+    """R6 and R4 through the ramp (8 s): the stiffening in the residual and the index-1
+    accelerations, the tip's foreshortening in its sensors. The hub's angle, tens of
+    radians, is held modulo 2 pi: its constraint residual is that subtraction's round-off,
+    which the two paths round differently (seen 2e-13 and 9e-16 rad)."""
+    assert_parity(until(load_scene(SCENARIOS / name), 8.0), residual=1e-12)
+
+
+def test_stiffening_with_a_lumped_tip_and_gravity_matches():
+    """P2 with stiffening (1 s): gravity's and the 50 kg tip's load cases."""
+    scene = until(load_scene(SCENARIOS / "pendulum_torque.toml"), 1.0)
+    assert_parity(with_solver(scene, stiffening=True))
 
 
 def test_four_bar_with_a_redundant_loop_and_its_energy_matches():
@@ -447,6 +463,24 @@ def test_inconsistent_images_are_refused_with_the_field(p3, record, change, mess
         NativePlant(corrupt(plant_image(p3), record, change))
 
 
+@pytest.mark.parametrize("record, change, message", [
+    ("stiffening", lambda a: a[:-1], "record stiffening holds"),
+    ("stiffening", _set(5, np.inf), "record stiffening holds a non-finite value at item 5"),
+    ("dims", _set(11, 2), "stiffening = 2 is outside"),
+    ("sensor_i", _set(3, 0), "sensor 0 carries the wrong number of values"),
+    ("sensor_i", _set(2 * 5 + 3, 1), "a foreshortening needs a position or displacement"),
+], ids=["short", "inf", "flag", "foreshortening dropped", "foreshortening on a non-node"])
+def test_inconsistent_stiffening_images_are_refused(tmp_path, record, change, message):
+    """R4's image with its stiffening record or a sensor's foreshortening damaged."""
+    text = (SCENARIOS / "spinup_4.toml").read_text() + \
+        '\n[[sensors]]\nname = "angle"\ntype = "joint_angle"\njoint = "hub"\n'
+    path = tmp_path / "r4.toml"
+    path.write_text(text)
+    image = plant_image(build_plant(load_scene(path)))
+    with pytest.raises(InputError, match=message):
+        NativePlant(corrupt(image, record, change))
+
+
 def test_missing_record_and_other_version_are_refused(p3):
     records = decode(plant_image(p3))
     del records["gravity"]
@@ -495,6 +529,24 @@ def test_p3_in_the_sanitized_c_host_is_clean_and_matches(sanitized_host, tmp_pat
     table = np.loadtxt(out, delimiter=",", skiprows=1)
     python = simulate(with_solver(scene, kernel="python"))
     assert np.abs(table[:, 2] - python.values["tip_y"]).max() < PARITY * 0.125
+
+
+def test_spin_up_with_stiffening_in_the_sanitized_c_host_is_clean_and_matches(sanitized_host,
+                                                                              tmp_path):
+    """R4's ramp (5 s) in C under the sanitizers: the stiffening and foreshortening paths,
+    and the same tip as Python."""
+    scene = until(load_scene(SCENARIOS / "spinup_4.toml"), 5.0)
+    image = tmp_path / "r4.img"
+    image.write_bytes(plant_image(build_plant(scene)))
+    out = tmp_path / "r4.csv"
+    run = run_host(sanitized_host, "run", image, 5.0, 1e-2, out)
+    assert run.returncode == 0, run.stderr
+    assert "Sanitizer" not in run.stderr and "runtime error" not in run.stderr
+    table = np.loadtxt(out, delimiter=",", skiprows=1)
+    python = simulate(with_solver(scene, kernel="python"))
+    for column, name in ((1, "v_tip"), (2, "u_tip")):
+        peak = np.abs(python.values[name]).max()
+        assert np.abs(table[:, column] - python.values[name]).max() < PARITY * peak
 
 
 def test_damaged_images_in_the_sanitized_c_host_are_errors(sanitized_host, tmp_path, p3):

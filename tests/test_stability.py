@@ -62,6 +62,19 @@ def test_extreme_torque_stops_with_a_clear_error_not_nan(tmp_path):
     assert all(np.all(np.isfinite(v)) for v in partial.values.values())
 
 
+def test_a_large_elastic_twist_is_reported_though_nothing_deflects(tmp_path):
+    """B with a 2 kN m torque about the beam axis at midspan: the section twists by about
+    T L / (4 G J) = 0.4 rad with no deflection at all; the rotation check reports it."""
+    path = variant(tmp_path, "beam_static.toml",
+                   ('type = "force"', 'type = "torque"'),
+                   ("direction = [0.0, 1.0, 0.0]", "direction = [1.0, 0.0, 0.0]"),
+                   ('signal = { type = "step", value = -100.0 }', 'signal = { type = "step", value = 2000.0 }'),
+                   ("end_time = 1.0", "end_time = 0.02"))
+    with pytest.warns(DeformationWarning, match="elastic nodal rotation .* exceeds 0.2 rad") as seen:
+        simulate(load_scene(path))
+    assert not any("deflection" in str(w.message) for w in seen)
+
+
 def test_failed_run_keeps_its_samples(tmp_path, capsys):
     path = variant(tmp_path, "pendulum_torque.toml",
                    ("offset = 1000.0, amplitude = 300.0", "offset = 1e6, amplitude = 0.0"))

@@ -172,7 +172,7 @@ interval = 1e-2
     assert 0.55 < stiffened / plain < 0.65        # mode 1 alone: 173 / (173 + 1.19 * 100)
 
 
-def test_stiffening_needs_the_terms_and_runs_in_the_python_path(tmp_path):
+def test_stiffening_needs_the_terms(tmp_path):
     scene = SCENARIOS / "plate_gravity.toml"
     path = tmp_path / "plate.toml"
     text = scene.read_text()
@@ -180,11 +180,6 @@ def test_stiffening_needs_the_terms_and_runs_in_the_python_path(tmp_path):
                     else text + "\n[solver]\nstiffening = true\n")
     with pytest.raises(InputError, match=r"bodies\.plate = None: this body has no geometric"):
         build_plant(load_scene(path))
-    spin = tmp_path / "p2.toml"
-    spin.write_text((SCENARIOS / "pendulum_torque.toml").read_text().replace(
-        "rho_inf = 0.8", "rho_inf = 0.8\nstiffening = true"))
-    plant = build_plant(load_scene(spin))
-    assert plant.kernel is None and "geometric stiffening" in plant.engine
 
 
 @pytest.mark.parametrize("omega", [6, 4])

@@ -21,7 +21,7 @@ from ..mbs.joints import JointKind
 from .compile import choose_method
 
 MAGIC = b"FXPLANT\0"
-VERSION = 1
+VERSION = 2
 F64, I64, BYTES = 1, 2, 3
 NAME_SIZE = 24
 MAX_ITERATIONS = 30          # GeneralizedAlpha's default
@@ -83,8 +83,6 @@ def coverage(plant) -> list[str]:
         reasons.append(f"the method {method!r} (the kernel integrates by generalized-alpha)")
     if isinstance(plant.integrated, JointCoordinates) and solver.coordinates == "joint":
         reasons.append('coordinates = "joint" (the kernel works in absolute coordinates)')
-    if plant.system.stiffening:
-        reasons.append("geometric stiffening (it runs in the Python path)")
     for name, plan in plant.sensor_plans.items():
         if plan.kind not in SENSOR_KINDS:
             reasons.append(f"the {plan.kind} sensor {name!r}")
@@ -178,7 +176,10 @@ def plant_image(plant) -> bytes:
             a, b = plan.index, 0
         else:
             a, b = plan.body, plan.index
-        sensor_i += [kind, a, b, 0, data.size]
+        quadratic = plan.foreshortening is not None
+        if quadratic:
+            data = np.concatenate([data, np.asarray(plan.foreshortening, float).ravel()])
+        sensor_i += [kind, a, b, int(quadratic), data.size]
         sensor_f.append(data)
     ctrl = scene.controller
     controller_i = [sensors.index(ctrl.sensor), inputs.index(ctrl.output)] if ctrl else [0, 0]
@@ -190,7 +191,8 @@ def plant_image(plant) -> bytes:
     names = b"".join(n.encode("utf-8") + b"\0" for n in inputs + sensors)
     dims = [len(system.bodies), len(system.markers), len(system.joints), len(system.loads),
             len(signals.ints), len(inputs), len(sensors), len(system.active_rows),
-            int(ctrl is not None), MAX_ITERATIONS, int(solver.reuse_jacobian), 0]
+            int(ctrl is not None), MAX_ITERATIONS, int(solver.reuse_jacobian),
+            int(system.stiffening)]
     flat = lambda parts: np.concatenate([np.asarray(p, float).ravel() for p in parts]) \
         if parts else np.zeros(0)
     return encode({
@@ -198,6 +200,8 @@ def plant_image(plant) -> bytes:
         "solver": [solver.step, solver.rho_inf, solver.newton_tol, solver.tolerance or 0.0],
         "gravity": np.asarray(system.gravity, float),
         "body_i": np.array(body_i, np.int64), "body_f": flat(body_f),
+        "stiffening": flat([b.reduced.stiffening.inertial for b in system.bodies
+                            if system.stiffening and b.n_modes]),
         "marker_i": np.array(marker_i, np.int64), "marker_f": flat(marker_f),
         "signal_i": np.array(signals.ints, np.int64).reshape(-1),
         "signal_f": np.array(signals.floats, float).reshape(-1),

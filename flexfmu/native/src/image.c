@@ -231,6 +231,8 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
     p->has_controller = (int)dims[8];
     p->max_iterations = (int)dims[9];
     p->keep_factors = (int)dims[10];
+    if (!in_range(r, "stiffening", dims[11], 0, 2)) goto fail;
+    p->stiffening = (int)dims[11];
 
     const double *solver = floats(r, "solver", 4);
     const double *gravity = floats(r, "gravity", 3);
@@ -313,6 +315,19 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
         for (int k = 0; k < 3; ++k) zero &= body->S0[k] == 0;
         for (int k = 0; k < 9; ++k) zero &= body->A0[k] == 0;
         body->at_centre = m == 0 && !body->grounded && zero;
+    }
+    if (p->stiffening) { /* G (12, m, m) of every flexible body, in body order */
+        uint64_t ng = 0;
+        for (int b = 0; b < p->n_bodies; ++b)
+            ng += 12 * (uint64_t)p->bodies[b].n_modes * (uint64_t)p->bodies[b].n_modes;
+        const double *G = floats(r, "stiffening", ng);
+        if (!G) goto fail;
+        for (int b = 0; b < p->n_bodies; ++b) {
+            int m = p->bodies[b].n_modes;
+            if (!m) continue;
+            p->bodies[b].G = G;
+            G += 12 * (size_t)m * m;
+        }
     }
 
     /* markers */
@@ -526,7 +541,7 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
         s->kind = (int)v[0];
         s->data = sensor_f;
         sensor_f += v[4];
-        int ok = 1, need = 0;
+        int ok = 1, need = 0, flexible = -1; /* flexible: the body of a foreshortening */
         switch (s->kind) {
         case FX_S_POSITION:
         case FX_S_VELOCITY:
@@ -535,6 +550,7 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
             ok = in_range(r, "sensor marker", v[1], 0, p->n_markers) &&
                  in_range(r, "sensor component", v[2], 0, 3);
             need = s->kind == FX_S_DISPLACEMENT;
+            if (ok && p->markers[v[1]].on_node) flexible = p->markers[v[1]].body;
             break;
         case FX_S_NODE_DISPLACEMENT:
         case FX_S_MODAL:
@@ -544,6 +560,10 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
             if (!ok) break;
             int m = p->bodies[v[1]].n_modes;
             if (s->kind == FX_S_MODAL) ok = in_range(r, "sensor mode", v[2], 0, m);
+            if (s->kind == FX_S_NODE_DISPLACEMENT) {
+                ok = in_range(r, "sensor component", v[2], 0, 3);
+                flexible = (int)v[1];
+            }
             need = s->kind == FX_S_NODE_DISPLACEMENT ? m
                    : s->kind == FX_S_BEAM_STRESS     ? 6 * m
                    : s->kind == FX_S_SHELL_STRESS    ? 3 * m
@@ -565,10 +585,25 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
             break;
         }
         if (!ok) goto fail;
-        if (v[4] != need) {
+        int quadratic = 0; /* the foreshortening H (3, m, m) follows the sensor's values */
+        if (v[3]) {
+            int m = flexible >= 0 ? p->bodies[flexible].n_modes : 0;
+            int allowed = s->kind == FX_S_POSITION || s->kind == FX_S_DISPLACEMENT ||
+                          s->kind == FX_S_NODE_DISPLACEMENT;
+            if (!in_range(r, "sensor foreshortening flag", v[3], 0, 2) || !allowed || !m) {
+                bad(r,
+                    "sensor %d: a foreshortening needs a position or displacement sensor on "
+                    "a flexible body's node",
+                    k);
+                goto fail;
+            }
+            quadratic = 3 * m * m;
+        }
+        if (v[4] != need + quadratic) {
             bad(r, "sensor %d carries the wrong number of values", k);
             goto fail;
         }
+        s->H = quadratic ? s->data + need : NULL;
         s->a = (int)v[1];
         s->b = (int)v[2];
         s->c = (int)v[3];

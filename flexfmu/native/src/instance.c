@@ -54,10 +54,10 @@ void fx_instance_free(fx_instance *in)
             free(in->ms[k].Ju);
         }
     free(in->ms);
-    double *buffers[] = {in->inputs, in->M,     in->f,        in->phi_all, in->J_all,  in->phi,
-                         in->J,      in->Meval, in->Jeval,    in->Jplus,   in->Jminus, in->res,
-                         in->rhs,    in->dq,    in->acc_part, in->dqh,     in->qtmp,   in->Jtmp,
-                         in->vtmp,   in->vtmp2, in->Kstiff,   in->Kdamp,   in->E};
+    double *buffers[] = {in->inputs, in->M,     in->f,     in->phi_all,  in->J_all,  in->phi,
+                         in->J,      in->Meval, in->Jeval, in->Jplus,    in->Jminus, in->res,
+                         in->rhs,    in->rhs0,  in->dq,    in->acc_part, in->dqh,    in->qtmp,
+                         in->Jtmp,   in->vtmp,  in->vtmp2, in->Kstiff,   in->Kdamp,  in->E};
     for (size_t k = 0; k < sizeof buffers / sizeof *buffers; ++k) free(buffers[k]);
     fx_saddle_free(&in->iteration);
     fx_saddle_free(&in->index1);
@@ -127,6 +127,7 @@ fx_status fx_instance_new(const fx_plant *p, fx_instance **out, char *message, s
                    {&in->Jminus, nc * n},
                    {&in->res, n},
                    {&in->rhs, N},
+                   {&in->rhs0, N},
                    {&in->dq, n},
                    {&in->acc_part, n},
                    {&in->dqh, n},
@@ -323,11 +324,15 @@ static double sensor_value(fx_instance *in, int k)
     double pos[3];
     switch (s->kind) {
     case FX_S_POSITION:
+    case FX_S_DISPLACEMENT: {
         fx_marker_position(p, q, s->a, pos);
-        return pos[s->b];
-    case FX_S_DISPLACEMENT:
-        fx_marker_position(p, q, s->a, pos);
-        return pos[s->b] - s->data[0];
+        double value = pos[s->b] - (s->kind == FX_S_DISPLACEMENT ? s->data[0] : 0.0), u2[3], g[3];
+        if (s->H) { /* the node's foreshortening, with stiffening */
+            fx_foreshortening(p, q, p->markers[s->a].body, s->H, u2, g);
+            value += g[s->b];
+        }
+        return value;
+    }
     case FX_S_VELOCITY: {
         int body = p->markers[s->a].body;
         if (body < 0) return 0.0;
@@ -346,8 +351,12 @@ static double sensor_value(fx_instance *in, int k)
         int m = p->bodies[s->a].n_modes;
         if (s->kind == FX_S_MODAL) return a[s->b];
         if (s->kind == FX_S_NODE_DISPLACEMENT) {
-            double v = 0;
+            double v = 0, u2[3], g[3];
             for (int l = 0; l < m; ++l) v += s->data[l] * a[l];
+            if (s->H) {
+                fx_foreshortening(p, q, s->a, s->H, u2, g);
+                v += u2[s->b];
+            }
             return v;
         }
         double sig[6]; /* (2 ends, 3) beam, or (3) shell components */

@@ -25,6 +25,7 @@ typedef struct {
     const double *Cq;           /* (m, m * 9): inertia_qq symmetrised in k, l */
     const double *Dq;           /* (m, 3 m): rotation_coupling_q */
     const double *K, *D;        /* modal stiffness (m,) and damping (m, m) */
+    const double *G;            /* (12, m, m) geometric stiffening per unit load case, or NULL */
 } fx_body;
 
 typedef struct {
@@ -74,6 +75,7 @@ enum {
 typedef struct {
     int kind, a, b, c;
     const double *data;
+    const double *H; /* (3, m, m): the node's foreshortening u2_i = -a^T H_i a / 2, or NULL */
 } fx_sensor;
 
 struct fx_plant {
@@ -91,6 +93,7 @@ struct fx_plant {
     int gravity_on;
     double step, rho_inf, newton_tol, tolerance; /* tolerance 0: fixed step */
     int max_iterations, keep_factors;
+    int stiffening; /* the flexible bodies' first-order geometric stiffening is on */
     const double *input_start;
     const double *q0, *w0; /* per body r (3), A (9), a (m); then w (n) */
     int has_controller, controller_sensor, controller_output;
@@ -150,6 +153,7 @@ struct fx_instance {
     double *Meval, *Jeval;   /* M and Phi_q of the last Newton iterate (the input jump's) */
     double *Jplus, *Jminus;  /* Phi_q at q moved by +-eps w (J_dot w at the start) */
     double *res, *rhs;       /* (n,), (n + nc,) */
+    double *rhs0;            /* (n + nc,): an index-1 right-hand side kept for a second pass */
     fx_saddle iteration;     /* the Newton iteration matrix, factored */
     fx_saddle index1;        /* [[M, J^T], [J, 0]] of an index-1 solve, factored */
     int factors_valid;       /* iteration holds the factors for the step factors_h */
@@ -189,6 +193,10 @@ void fx_constraints(fx_instance *in, double t, const double *inputs, double *phi
 void fx_constraint_time_derivatives(const fx_plant *p, double t, double *dtt);
 double fx_signal_value(const fx_plant *p, int k, double t, const double *inputs);
 double fx_signal_curvature(const fx_plant *p, int k, double t);
+void fx_add_stiffening(const fx_instance *in, const double *q, const double *w, const double *w_dot,
+                       double sign, double *out);
+void fx_foreshortening(const fx_plant *p, const double *q, int b, const double *H, double *u2,
+                       double *global);
 const double *fx_body_modes(const fx_plant *p, const double *q, int b);
 
 /* integrator.c */

@@ -363,6 +363,70 @@ static void body_terms(fx_instance *in, int b, const double *q, const double *w,
     }
 }
 
+/* BodyModel.stiffening_forces, times sign, added to the modal rows of out (n): the
+ * intensities s (12) of the unit load cases (frame acceleration minus gravity and angular
+ * acceleration in body axes, the products omega_i omega_j) weigh G, and the force is
+ * -(sum_c s_c G_c) a (flexfmu/modal/stiffening.py). */
+void fx_add_stiffening(const fx_instance *in, const double *q, const double *w, const double *w_dot,
+                       double sign, double *out)
+{
+    const fx_plant *p = in->plant;
+    const double *g = p->gravity;
+    for (int b = 0; b < p->n_bodies; ++b) {
+        const fx_body *B = &p->bodies[b];
+        if (!B->G) continue;
+        const double *qb = body_q(p, q, b), *A = qb + 3, *a = qb + 12;
+        int m = B->n_modes, o = B->offset, first = o + B->n_dof - m;
+        double s[12] = {0}, acc[3];
+        if (B->grounded)
+            for (int i = 0; i < 3; ++i) acc[i] = -g[i];
+        else {
+            const double *wb = w + o, *wd = w_dot + o, *om = wb + 3;
+            for (int i = 0; i < 3; ++i) {
+                acc[i] = wd[i] - g[i];
+                s[3 + i] = wd[3 + i];
+            }
+            s[6] = om[0] * om[0];
+            s[7] = om[1] * om[1];
+            s[8] = om[2] * om[2];
+            s[9] = om[0] * om[1];
+            s[10] = om[1] * om[2];
+            s[11] = om[0] * om[2];
+        }
+        for (int i = 0; i < 3; ++i) s[i] = A[i] * acc[0] + A[3 + i] * acc[1] + A[6 + i] * acc[2];
+        for (int k = 0; k < m; ++k) {
+            double e = 0;
+            for (int c = 0; c < 12; ++c) {
+                const double *row = B->G + ((size_t)c * m + k) * m;
+                double r = 0;
+                for (int l = 0; l < m; ++l) r += row[l] * a[l];
+                e += s[c] * r;
+            }
+            out[first + k] -= sign * e;
+        }
+    }
+}
+
+/* The second-order displacement of a node of body b at q, u2_i = -a^T H_i a / 2, in body
+ * axes (u2) and global axes (A u2, into global). */
+void fx_foreshortening(const fx_plant *p, const double *q, int b, const double *H, double *u2,
+                       double *global)
+{
+    const double *qb = body_q(p, q, b), *A = qb + 3, *a = qb + 12;
+    int m = p->bodies[b].n_modes;
+    for (int i = 0; i < 3; ++i) {
+        double v = 0;
+        for (int k = 0; k < m; ++k) {
+            double r = 0;
+            for (int l = 0; l < m; ++l) r += H[((size_t)i * m + k) * m + l] * a[l];
+            v += a[k] * r;
+        }
+        u2[i] = -0.5 * v;
+    }
+    for (int i = 0; i < 3; ++i)
+        global[i] = A[i * 3] * u2[0] + A[i * 3 + 1] * u2[1] + A[i * 3 + 2] * u2[2];
+}
+
 /* Loads: add J^T force of marker k's body into f. */
 static void add_generalized(fx_instance *in, int k, const double *J, const double *force,
                             double sign, double *f)
