@@ -148,8 +148,8 @@ def corrupt(text: str, old: str, new: str, count: int = 1) -> str:
     (lambda t: corrupt(t, "    m0( 1, 1)    = 0.0", "    m0( 4, 1)    = 0.0"), "must be in [1, 3]"),
     (lambda t: corrupt(t, "new frame", "new frames"), "expected 'new frame'"),
     (lambda t: corrupt(t, "    mass           = ", "    mass           = -"), "mass must be > 0"),
-    (lambda t: corrupt(t, "\nCt\n    order        = 0\n    nrow         = 10",
-                       "\nCt\n    order        = 0\n    nrow         = 11"), "Ct = None: has 11 x 3"),
+    (lambda t: corrupt(t, "\nksigma\n    order        = 0\n    nrow         = 10",
+                       "\nksigma\n    order        = 0\n    nrow         = 11"), "ksigma = None: has 11 x 1"),
     (lambda t: corrupt(t, "\nKe\n", "\nKx\n").replace("end Ke", "end Kx"), "Ke = None: missing block"),
     (lambda t: corrupt(t, "new node = 2", "new node = 1"), "node numbers repeat"),
     (lambda t: corrupt(t, "\nMe\n    order        = 0\n    nrow         = 10",
@@ -190,13 +190,23 @@ def test_modes_holding_a_rigid_motion_are_an_error(pendulum_sid):
         sid_to_body(sid, "pendulum", "f.sid")
 
 
-def test_geometric_stiffening_terms_are_reported_and_left_out(pendulum_sid):
+def test_geometric_stiffening_terms_round_trip_and_need_gr_to_tell_oe_apart(pendulum_sid):
+    """The stiffening of the unit load cases travels in Ct, Cr, Oe and phi of order 1 and
+    reads back to round-off; without Gr of order 1, Oe's centrifugal part cannot be told
+    from its kinematic part and is left out, with a warning."""
     path, body = pendulum_sid
+    back = read_sid(path, "pendulum").stiffening
+    st = body.stiffening
+    assert np.array_equal(back.nodes, st.nodes)
+    scale = np.abs(st.inertial).max()
+    assert np.abs(back.inertial - st.inertial).max() < 1e-12 * scale
+    assert np.abs(back.nodal - st.nodal).max() < 1e-12 * np.abs(st.nodal).max()
     sid = parse_sid(path.read_text())
-    sid.blocks["Ct"].M1 = np.ones(sid.blocks["Ct"].M0.shape + (body.n_modes,))
-    with pytest.warns(SIDWarning, match="Ct carry first-order .geometric stiffening"):
-        read = sid_to_body(sid, "pendulum", "f.sid")
-    assert np.array_equal(read.invariants.translation_coupling, body.invariants.translation_coupling)
+    sid.blocks["Gr"].M1 = None
+    with pytest.warns(SIDWarning, match="Oe's first-order terms hold centrifugal stiffening"):
+        partial = sid_to_body(sid, "pendulum", "f.sid").stiffening
+    assert not partial.inertial[6:].any()
+    assert np.abs(partial.inertial[:6] - st.inertial[:6]).max() < 1e-12 * scale
 
 
 def test_scene_and_command_errors(tmp_path, pendulum_sid, capsys):
@@ -270,11 +280,14 @@ def test_welib_sid_of_the_same_beam_agrees_each_difference_explained(tmp_path, w
       differ at O(h^2): under 1 % at 20 elements, 4x less at 40;
     - J's second-order term: welib's FEM SID has Gr of order 0 (first-order theory), so the
       imported body has none;
-    - welib's geometric stiffening terms (Ct, phi of order 1) are reported and left out."""
+    - the stiffening of a frame acceleration along the beam (welib's Ct of order 1) is
+      flexfmu's own, to the file's decimals; welib's Oe of order 1 holds its centrifugal
+      stiffening with the kinematic terms, which its Gr of order 0 cannot tell apart: left
+      out, with a warning."""
     welib_sid, ours = welib_and_ours(welib_sid_module, 20)
     path = tmp_path / "welib_beam.sid"
     path.write_text(str(welib_sid))
-    with pytest.warns(SIDWarning, match="geometric stiffening"):
+    with pytest.warns(SIDWarning, match="Oe's first-order terms hold centrifugal stiffening"):
         read = read_sid(path, "beam")
     assert np.allclose(read.frequencies_hz, ours.frequencies_hz, rtol=1e-6)
     signs = np.sign(np.einsum("ik,ik->k", read.modes_t[-1], ours.modes_t[-1]))
@@ -289,6 +302,8 @@ def test_welib_sid_of_the_same_beam_agrees_each_difference_explained(tmp_path, w
     assert np.allclose(a.translation_coupling * signs, b.translation_coupling, atol=1e-5)
     assert np.allclose(a.rotation_coupling * signs, b.rotation_coupling, atol=1e-5)
     assert not a.inertia_qq.any()
+    G_ax = read.stiffening.inertial[0] * np.outer(signs, signs)
+    assert np.abs(G_ax - ours.stiffening.inertial[0]).max() < 1e-5 * np.abs(G_ax).max()
 
     def q_terms_difference(read, ours):
         signs = np.sign(np.einsum("ik,ik->k", read.modes_t[-1], ours.modes_t[-1]))
@@ -328,3 +343,20 @@ def test_welib_writes_what_flexfmu_writes(welib_sid_module):
     assert rel(welib_sid.Gr.M0 / np.repeat(c, 3), mine.blocks["Gr"].M0) < 1e-2
     assert rel(welib_sid.Ge.M0 / np.outer(c, np.repeat(c, 3)), mine.blocks["Ge"].M0) < 1e-2
     assert rel(welib_sid.Oe.M0 / c[:, None], mine.blocks["Oe"].M0) < 1e-2
+
+
+def test_stiffening_cases_against_welibs_geometrical_stiffening(welib_sid_module):
+    """The unit load cases of flexfmu.modal.stiffening against welib's own
+    geometricalStiffening of the same cantilever, in flexfmu's mode basis: the acceleration
+    along the beam (welib t_ax) and the centrifugal products about the two transverse axes
+    (om_zz, om_yy), to the eigen-solver's precision; both take the axial forces of the
+    d'Alembert loads with the beam held at its root, and the same element geometric
+    stiffness."""
+    from flexfmu.modal.stiffening import CASES
+    welib_sid, ours = welib_and_ours(welib_sid_module, 20)
+    c = np.array([welib_sid.frame[-1].phi.M0[:, k] @ ours.modes_t[-1][:, k]
+                  / (ours.modes_t[-1][:, k] @ ours.modes_t[-1][:, k]) for k in range(4)])
+    for key, case in (("t_ax", "a_x"), ("omzz", "omega_zz"), ("omyy", "omega_yy")):
+        theirs = welib_sid.GKg[key] / np.outer(c, c)
+        mine = ours.stiffening.inertial[CASES.index(case)]
+        assert np.abs(theirs - mine).max() < 1e-9 * np.abs(mine).max(), key

@@ -173,13 +173,41 @@ interval = 1e-2
 
 
 def test_stiffening_needs_the_terms(tmp_path):
-    scene = SCENARIOS / "plate_gravity.toml"
-    path = tmp_path / "plate.toml"
-    text = scene.read_text()
-    path.write_text(text.replace("[solver]", "[solver]\nstiffening = true") if "[solver]" in text
-                    else text + "\n[solver]\nstiffening = true\n")
-    with pytest.raises(InputError, match=r"bodies\.plate = None: this body has no geometric"):
+    """A body from exported matrices (no elements, so no geometric stiffness) is refused
+    with stiffening on, naming the body."""
+    from test_readers import write_exports
+    fe = straight_beam([0, 0, 0], [L, 0, 0], 10, SECTION, STEEL)
+    stiff, mass, mapping, nodes = write_exports(fe, tmp_path, "mm")
+    text = (SCENARIOS / "pendulum_torque.toml").read_text()
+    start, end = text.index("[bodies.pendulum.fe]"), text.index("[bodies.pendulum.modes]")
+    imported = (f'[bodies.pendulum.fe]\nmesh = "matrix_market"\nstiffness = "{stiff.name}"\n'
+                f'mass = "{mass.name}"\nmapping = "{mapping.name}"\nnodes = "{nodes.name}"\n\n')
+    path = tmp_path / "imported.toml"
+    path.write_text((text[:start] + imported + text[end:]).replace(
+        "rho_inf = 0.8", "rho_inf = 0.8\nstiffening = true").replace(
+        'interface = ["start", "end"]', "interface = [[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]]"))
+    with pytest.raises(InputError, match=r"bodies\.pendulum = None: this body has no geometric"):
         build_plant(load_scene(path))
+
+
+def test_a_spinning_plate_strip_stiffens_as_the_beam_it_resembles():
+    """Shells: a 2 m x 0.1 m x 0.01 m steel strip clamped along its short edge, spun about
+    its normal through that edge; the membrane tension of the spin on the first flap mode
+    is the beam's Southwell coefficient 1.1933 (the strip's Poisson contraction aside),
+    to 1 % at 40 x 2 elements, closer at 80 x 2 (seen +0.21 % and +0.20 %)."""
+    from flexfmu.fe import fix
+    from flexfmu.fe.mesh import rectangular_plate
+    from flexfmu.modal.craig_bampton import craig_bampton
+    from flexfmu.modal.stiffening import stiffening_terms
+    errors = []
+    for nx in (40, 80):
+        plate = rectangular_plate([0, 0, 0], [L, 0.1], [nx, 2], 0.01, STEEL)
+        clamped = fix(plate, plate.node_set("x0"))
+        modes = craig_bampton(clamped, np.zeros(0, np.int64), 2).shapes
+        st = stiffening_terms(clamped, modes, None, np.zeros(0, np.int64))
+        G = st.inertial[CASES.index("omega_zz")]
+        errors.append(G[0, 0] / southwell(1) - 1)
+    assert abs(errors[1]) < abs(errors[0]) < 1e-2
 
 
 @pytest.mark.parametrize("omega", [6, 4])

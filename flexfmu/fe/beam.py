@@ -154,18 +154,17 @@ class BeamGroup:
                        rotary_inertia=self.rotary_inertia, lumped=self.lumped)
         return to_global(T, k), to_global(T, m)
 
-    def axial_forces(self, coords, u_elem):
-        """Axial force N = EA (u2 - u1) / L [N] (tension positive) of each element for
-        each column of the global-frame element displacements ``u_elem`` (E, 12, k)."""
+    def geometric_stiffening(self, coords, u_elem, phi_elem):
+        """sum_e phi_e^T K_G(N_e,c) phi_e (k, m, m): the geometric stiffness of the axial
+        forces N = EA (u2 - u1) / L (tension positive) of each column c of the global-frame
+        element displacements ``u_elem`` (E, 12, k), on the element mode shapes
+        ``phi_elem`` (E, 12, m)."""
         L, T = self._frames(coords)
         local = np.einsum("eij,ejk->eik", T, u_elem)
-        ea = self.material.youngs_modulus * self.section.area
-        return ea * (local[:, 6] - local[:, 0]) / L[:, None]
-
-    def geometric_stiffness(self, coords):
-        """Global-frame geometric stiffness per newton of axial force, (E, 12, 12)."""
-        L, T = self._frames(coords)
-        return to_global(T, local_geometric_stiffness(L, self.section))
+        N = self.material.youngs_modulus * self.section.area * (local[:, 6] - local[:, 0]) / L[:, None]
+        kg = to_global(T, local_geometric_stiffness(L, self.section))
+        projected = np.einsum("eik,eij,ejl->ekl", phi_elem, kg, phi_elem, optimize=True)
+        return np.einsum("ec,ekl->ckl", N, projected)
 
     def stress_shapes(self, coords, u_elem):
         """Fibre stresses at both element ends for each displacement column.

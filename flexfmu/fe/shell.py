@@ -177,6 +177,30 @@ class ShellGroup:
         T = node_dof_rotation(R, 4)
         return to_global(T, k), to_global(T, m)
 
+    def geometric_stiffening(self, coords, u_elem, phi_elem):
+        """sum_e phi_e^T K_G(N_e,c) phi_e (k, m, m): the plate geometric stiffness
+        int (grad w)^T [[Nx, Nxy], [Nxy, Ny]] grad w dA of the membrane stress resultants
+        N = h C eps_m (2x2 Gauss) of each column c of the global-frame element displacements
+        ``u_elem`` (E, 24, k), on the element mode shapes ``phi_elem`` (E, 24, m); only the
+        deflection w normal to the element carries it (the in-plane terms are of order
+        N / (E h) smaller)."""
+        R, xy = shell_frames(coords[self.connectivity])
+        T = node_dof_rotation(R, 4)
+        ul = np.einsum("eij,ejk->eik", T, u_elem)
+        wl = np.einsum("eij,ejm->eim", T, phi_elem)[:, W::6]               # (E, 4, m)
+        C = self.thickness * plane_stress(self.material)
+        out = np.zeros((u_elem.shape[2], phi_elem.shape[2], phi_elem.shape[2]))
+        for xi, eta in _GAUSS:
+            bm, _, _, _, detj, _ = _strain_operators(xy, xi, eta)
+            N = np.einsum("kl,eli,eic->ekc", C, bm, ul) * detj[:, None, None]   # (E, 3, k)
+            wx = np.einsum("en,enm->em", bm[:, 0, U::6], wl)                # dw/dx per mode
+            wy = np.einsum("en,enm->em", bm[:, 1, V::6], wl)
+            out += np.einsum("ec,ek,el->ckl", N[:, 0], wx, wx)
+            out += np.einsum("ec,ek,el->ckl", N[:, 1], wy, wy)
+            out += np.einsum("ec,ek,el->ckl", N[:, 2], wx, wy)
+            out += np.einsum("ec,ek,el->ckl", N[:, 2], wy, wx)
+        return out
+
     def stress_shapes(self, coords, u_elem):
         """Surface stresses at the element centre for each displacement column.
 

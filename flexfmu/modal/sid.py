@@ -23,12 +23,18 @@ u_k the field of mode k and skew(a) b = a x b:
 the same signs). Gr carries C to first order, so J's second-order term survives the file;
 a SID whose Gr is of order 0 (welib's FEM2SID, first-order SID theory) gives C = 0.
 
-Reading, a flexfmu body is rebuilt from mdCM, J, Ct, Cr (order 1: D), Gr (order 1: C),
-Me, Ke and De, and the nodes' origin, phi and psi; Gr and Ge are checked against J and Cr.
-Modes that are not mass-orthonormal, or a Ke that is not diagonal, are brought to the
-orthonormal basis of Ke v = omega^2 Me v. First-order geometric-stiffening terms (Ct and
-phi of order 1, nonzero) are reported and not used: flexfmu's bodies have none. Node
-orientations (AP) and reference stresses (ksigma) are not used either.
+With the body's geometric stiffening (:mod:`.stiffening`), the first-order terms carry
+it as SID does: Ct's order 1 the frame acceleration's G_a, Cr's order 1 adds the angular
+acceleration's G_alpha to D, Oe's order 1 the centrifugal G_omega to its kinematic terms,
+and phi's order 1 at an interface node is -G of a unit force there (the node's
+foreshortening, u2 = phi1 q q / 2).
+
+Reading, a flexfmu body is rebuilt from mdCM, J, Ct, Cr, Gr (order 1: C), Ge (D), Me, Ke
+and De, and the nodes' origin, phi and psi; Gr is checked against J, and Cr less Ge's part
+must be a symmetric stiffening. Modes that are not mass-orthonormal, or a Ke that is not
+diagonal, are brought to the orthonormal basis of Ke v = omega^2 Me v. The stiffening terms
+are read back as above (Oe's only beside a Gr of order 1, which tells its kinematic part).
+Node orientations (AP) and reference stresses (ksigma) are not used.
 """
 
 from __future__ import annotations
@@ -46,6 +52,7 @@ from ..errors import InputError
 from .invariants import Invariants, minus_skew
 from .lumped import change_modal_basis
 from .reduced_body import ReducedBody
+from .stiffening import Stiffening
 
 # the six centrifugal products, Oe's columns: (xx, yy, zz, xy, yz, xz)
 PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (1, 2), (0, 2))
@@ -78,13 +85,14 @@ class Taylor:
 
 @dataclass
 class SIDNode:
-    """A node: its number, origin (3,) [m], phi and psi (3, m) per unit q."""
+    """A node: its number, origin (3,) [m], phi and psi (3, m) per unit q, and phi's
+    first-order terms phi1 (3, m, m) or None: the node's foreshortening, u2 = phi1 q q / 2."""
 
     number: int
     origin: np.ndarray
     phi: np.ndarray
     psi: np.ndarray
-    stiffening: bool = False       # phi of order 1 (geometric stiffening) was given
+    phi1: np.ndarray | None = None
 
 
 @dataclass
@@ -129,24 +137,33 @@ def body_to_sid(body: ReducedBody) -> SID:
     """The SID terms of a reduced body (see the module docstring)."""
     inv, m = body.invariants, body.n_modes
     B, C, D = inv.inertia_q, inv.inertia_qq, inv.rotation_coupling_q
+    st = body.stiffening
     nodes = [SIDNode(int(n), body.coords[k], body.modes_t[k], body.modes_r[k])
              for k, n in enumerate(body.node_ids)]
+    Ct1, Cr1 = np.zeros((m, 3, m)), D.transpose(2, 1, 0).copy()
+    if st is not None:          # first-order stiffening: Ct, Cr, Oe and phi of order 1
+        for a in range(3):
+            Ct1[:, a, :] = st.inertial[a]
+            Cr1[:, a, :] += st.inertial[3 + a]
+        for k, node in enumerate(st.nodes):
+            nodes[node].phi1 = -st.nodal[k]
     Gr0 = np.concatenate([2 * B[j] for j in range(m)], axis=1) if m else np.zeros((3, 0))
     Gr1 = np.zeros((3, 3 * m, m))
     Ge0 = np.zeros((m, 3 * m))
-    Oe0, Oe1 = np.zeros((m, 6)), np.zeros((m, 6, m))
+    Oe0, Oe1 = np.zeros((m, 6)), centrifugal_terms(C)
     for j in range(m):
         Ge0[:, 3 * j:3 * j + 3] = 2 * D[j].T
         for c, (a, b) in enumerate(PAIRS):
             Oe0[j, c] = -(B[j][a, b] + B[j][b, a]) / (2 if a == b else 1)
-            Oe1[j, c, :] = -(C[j, :, a, b] + C[j, :, b, a]) / (2 if a == b else 1)
         for k in range(m):
             Gr1[:, 3 * j:3 * j + 3, k] = 2 * C[k, j]
+    if st is not None:
+        Oe1 += st.inertial[6:].transpose(1, 0, 2)
     blocks = [
         Taylor("mdCM", inv.first_moment[:, None], inv.translation_coupling[:, None, :]),
         Taylor("J", inv.inertia, (B + B.transpose(0, 2, 1)).transpose(1, 2, 0), structure=2),
-        Taylor("Ct", inv.translation_coupling.T),
-        Taylor("Cr", inv.rotation_coupling.T, D.transpose(2, 1, 0)),
+        Taylor("Ct", inv.translation_coupling.T, Ct1 if st is not None else None),
+        Taylor("Cr", inv.rotation_coupling.T, Cr1),
         Taylor("Me", np.eye(m), structure=2),
         Taylor("Gr", Gr0, Gr1),
         Taylor("Ge", Ge0),
@@ -169,7 +186,7 @@ def sid_text(sid: SID) -> str:
     for node in sid.nodes:
         lines += [f"new node = {node.number}", "rframe = body ref"]
         _write_taylor(lines, Taylor("origin", node.origin[:, None], node.phi[:, None, :]), nq)
-        _write_taylor(lines, Taylor("phi", node.phi), nq)
+        _write_taylor(lines, Taylor("phi", node.phi, node.phi1), nq)
         _write_taylor(lines, Taylor("psi", node.psi), nq)
         # node frame orientation, turned by the node's rotation: skew(psi_k) per mode
         _write_taylor(lines, Taylor("AP", np.eye(3), -minus_skew(node.psi).transpose(1, 2, 0)),
@@ -319,8 +336,7 @@ def _read_node(lines: _Lines, nq: int) -> SIDNode:
             raise lines.error(f"node {number}: {key} must be 3 x {rows}",
                               list(parts[key].M0.shape), n)
     phi = parts["phi"]
-    return SIDNode(number, parts["origin"].M0[:, 0], phi.M0, parts["psi"].M0,
-                   stiffening=phi.M1 is not None and bool(np.any(phi.M1)))
+    return SIDNode(number, parts["origin"].M0[:, 0], phi.M0, parts["psi"].M0, phi1=phi.M1)
 
 
 def parse_sid(text: str, path: str = "") -> SID:
@@ -406,8 +422,17 @@ def sid_to_body(sid: SID, name: str, source: str = "", digest: str = "") -> Redu
                     "first moments)")
     J = blocks["J"]
     Bsym = np.zeros((m, 3, 3)) if J.M1 is None else J.M1.transpose(2, 0, 1)
-    Cr = blocks["Cr"]
-    D = np.zeros((m, 3, m)) if Cr.M1 is None else Cr.M1.transpose(2, 1, 0)
+    Cr, Ge = blocks["Cr"], blocks.get("Ge")
+    Cr1 = np.zeros((m, 3, m)) if Cr.M1 is None else Cr.M1
+    if Ge is not None:          # Ge_j = 2 D_j^T: D from it, and Cr's rest is stiffening
+        D = np.stack([Ge.M0[:, 3 * j:3 * j + 3].T / 2 for j in range(m)]) if m else \
+            np.zeros((0, 3, 0))
+    else:
+        D = Cr1.transpose(2, 1, 0)
+    G_alpha = (Cr1 - D.transpose(2, 1, 0)).transpose(1, 0, 2)        # (3, m, m)
+    if disagree(G_alpha, G_alpha.transpose(0, 2, 1)):
+        raise error("Ge", "does not match Cr's first-order terms: Cr less Ge's part "
+                    "(Ge_j = 2 dCr/dq_j^T) must be a symmetric stiffening")
     B, C = Bsym / 2, np.zeros((m, m, 3, 3))     # J gives B + B^T; Gr gives B itself
     Gr = blocks.get("Gr")
     if Gr is not None:
@@ -418,18 +443,7 @@ def sid_to_body(sid: SID, name: str, source: str = "", digest: str = "") -> Redu
         if Gr.M1 is not None:
             for j in range(m):
                 C[:, j] = Gr.M1[:, 3 * j:3 * j + 3, :].transpose(2, 0, 1) / 2
-    Ge = blocks.get("Ge")
-    if Ge is not None:
-        expected = np.concatenate([2 * D[j].T for j in range(m)], axis=1) if m else Ge.M0
-        if disagree(Ge.M0, expected):
-            raise error("Ge", "does not match Cr's first-order terms (Ge_j = 2 dCr/dq_j^T)")
-    stiffening = [key for key, present in (
-        ("Ct", blocks["Ct"].M1 is not None and np.any(blocks["Ct"].M1)),
-        ("phi", any(node.stiffening for node in sid.nodes))) if present]
-    if stiffening:
-        warnings.warn(SIDWarning(f"{source}: {' and '.join(stiffening)} carry first-order "
-                                 "(geometric stiffening) terms; flexfmu's bodies do not use "
-                                 "them"), stacklevel=3)
+    stiffening = _stiffening(sid, blocks, C, G_alpha, source)
     S0 = mdcm.M0[:, 0]
     inv = Invariants(
         mass=float(sid.mass), first_moment=S0, translation_rotation=minus_skew(S0[:, None])[0],
@@ -450,6 +464,7 @@ def sid_to_body(sid: SID, name: str, source: str = "", digest: str = "") -> Redu
         stiffness, damping = np.maximum(omega2, 0.0), V.T @ De @ V
         inv = change_modal_basis(inv, V)
         modes_t, modes_r = modes_t @ V, modes_r @ V
+        stiffening = stiffening.in_basis(V) if stiffening is not None else None
     elif np.any(stiffness < 0):
         raise error("Ke", "must be positive semi-definite", float(stiffness.min()))
     if np.linalg.eigvalsh(frame_and_modal_mass(inv))[0] <= 1e-12 * max(inv.mass, 1.0):
@@ -460,7 +475,47 @@ def sid_to_body(sid: SID, name: str, source: str = "", digest: str = "") -> Redu
         coords=coords, interface_nodes=np.zeros(0, np.int64),
         frequencies_hz=np.sqrt(stiffness) / (2 * np.pi), stiffness=stiffness, damping=damping,
         modes_t=modes_t, modes_r=modes_r, has_rotation=np.ones(len(sid.nodes), bool),
-        supported=False, invariants=inv, stress={})
+        supported=False, invariants=inv, stress={}, stiffening=stiffening)
+
+
+def _stiffening(sid: SID, blocks: dict, C: np.ndarray, G_alpha: np.ndarray,
+                source: str) -> Stiffening | None:
+    """The first-order stiffening terms of a SID, or None: Ct's order 1 (the frame's
+    acceleration), Cr's beyond Ge's (its angular acceleration), Oe's beyond those of Gr's
+    order 1 (the centrifugal products) and phi's order 1 (the nodes' unit forces, as their
+    foreshortening). Oe's cannot be told from its kinematic part without Gr of order 1:
+    they are then left out, with a warning."""
+    m = sid.n_modes
+    inertial = np.zeros((12, m, m))
+    Ct = blocks["Ct"]
+    if Ct.M1 is not None:
+        inertial[:3] = Ct.M1.transpose(1, 0, 2)
+    inertial[3:6] = G_alpha
+    Oe, Gr = blocks.get("Oe"), blocks.get("Gr")
+    if Oe is not None and Oe.M1 is not None:
+        if Gr is not None and Gr.M1 is not None:
+            inertial[6:] = (Oe.M1 - centrifugal_terms(C)).transpose(1, 0, 2)
+        elif np.any(Oe.M1):
+            warnings.warn(SIDWarning(f"{source}: Oe's first-order terms hold centrifugal "
+                                     "stiffening and kinematic terms together, which only Gr "
+                                     "of order 1 tells apart: its stiffening is left out"),
+                          stacklevel=4)
+    inertial = 0.5 * (inertial + inertial.transpose(0, 2, 1))
+    with_phi1 = [k for k, node in enumerate(sid.nodes) if node.phi1 is not None]
+    if not with_phi1 and not np.any(inertial):
+        return None
+    nodal = np.stack([-sid.nodes[k].phi1 for k in with_phi1]) if with_phi1 else \
+        np.zeros((0, 3, m, m))
+    return Stiffening(inertial, nodal, np.array(with_phi1, dtype=np.int64))
+
+
+def centrifugal_terms(C: np.ndarray) -> np.ndarray:
+    """(m, 6, m): Oe's kinematic first-order terms, the products xx yy zz xy yz xz of -C_jk."""
+    m = C.shape[0]
+    out = np.zeros((m, 6, m))
+    for c, (a, b) in enumerate(PAIRS):
+        out[:, c, :] = -(C[:, :, a, b] + C[:, :, b, a]) / (2 if a == b else 1)
+    return out
 
 
 def frame_and_modal_mass(inv: Invariants) -> np.ndarray:

@@ -13,11 +13,12 @@ unit load cases, each computed once at reduction:
     and a unit force along body axis i at each interface node,
 
 solved statically with the body held at its reference node (K u_c = F_c), whose axial
-forces N_e,c give the geometric stiffness K_G,c = sum_e N_e,c K_G,e; projected on the
-modes, G_c = Phi^T K_G,c Phi. At run time the modal stiffness is K + sum_c s_c(t) G_c.
-An equilibrated set of loads (the motion's inertia with the joint forces that cause it)
-stresses the body the same whichever node holds it; loads at the reference node give no
-stress. Only beam elements carry a geometric stiffness here.
+forces (beams) or membrane stress resultants (shells) give the geometric stiffness
+K_G,c, projected on the modes: G_c = Phi^T K_G,c Phi. At run time the modal stiffness is
+K + sum_c s_c(t) G_c. An equilibrated set of loads (the motion's inertia with the joint
+forces that cause it) stresses the body the same whichever node holds it; loads at the
+reference node give no stress. Element groups without a geometric stiffness (imported
+matrices) carry none.
 """
 
 from __future__ import annotations
@@ -92,7 +93,7 @@ def stiffening_terms(model: FEModel, modes: np.ndarray, reference: int | None,
     """The first-order terms of ``model`` with mode shapes ``modes`` (n, m), held at node
     index ``reference`` (or on its own supports); None where no element group has a
     geometric stiffness or the body has no node to hold it at."""
-    groups = [g for g in model.elements if hasattr(g, "geometric_stiffness")]
+    groups = [g for g in model.elements if hasattr(g, "geometric_stiffening")]
     if not groups or (reference is None and not model.fixed.any()):
         return None
     n = model.n_dof
@@ -127,14 +128,11 @@ def stiffening_terms(model: FEModel, modes: np.ndarray, reference: int | None,
     G = np.zeros((loads.shape[1], modes.shape[1], modes.shape[1]))
     for g in groups:
         conn = np.asarray(g.connectivity)
-        rows = model.dof_table[conn].reshape(conn.shape[0], -1)            # (E, 12)
+        rows = model.dof_table[conn].reshape(conn.shape[0], -1)            # (E, 6 nodes)
         present = rows >= 0
         u_e = np.where(present[:, :, None], u[np.maximum(rows, 0)], 0.0)
         phi_e = np.where(present[:, :, None], modes[np.maximum(rows, 0)], 0.0)
-        N = g.axial_forces(model.coords, u_e)                             # (E, cases)
-        projected = np.einsum("eik,eij,ejl->ekl", phi_e, g.geometric_stiffness(model.coords),
-                              phi_e, optimize=True)                        # (E, m, m)
-        G += np.einsum("ec,ekl->ckl", N, projected)
+        G += g.geometric_stiffening(model.coords, u_e, phi_e)
     G = 0.5 * (G + G.transpose(0, 2, 1))
     m = modes.shape[1]
     return Stiffening(G[:12], G[12:].reshape(interface.size, 3, m, m), interface)
