@@ -516,34 +516,32 @@ def run_host(host, *args):
                                "UBSAN_OPTIONS": "print_stacktrace=1"}, timeout=600)
 
 
-def test_p3_in_the_sanitized_c_host_is_clean_and_matches(sanitized_host, tmp_path):
-    """The whole of P3 in C: two instances side by side and a state round trip at 5 s (the
-    host checks both bit for bit), no sanitizer report, and the same tip as Python."""
-    scene = load_scene(SCENARIOS / "pendulum_pid.toml")
-    image = tmp_path / "p3.img"
+def sanitized_run(host, scene, interval, folder):
+    """The scene's run in the sanitized host (two instances side by side and a state round
+    trip halfway, which the host checks bit for bit), clean of sanitizer reports: its CSV
+    table, and the Python path's run of the same scene."""
+    image = folder / "plant.img"
     image.write_bytes(plant_image(build_plant(scene)))
-    out = tmp_path / "p3.csv"
-    run = run_host(sanitized_host, "run", image, 10.0, 1e-3, out)
+    out = folder / "run.csv"
+    run = run_host(host, "run", image, scene.output.end_time, interval, out)
     assert run.returncode == 0, run.stderr
     assert "Sanitizer" not in run.stderr and "runtime error" not in run.stderr
-    table = np.loadtxt(out, delimiter=",", skiprows=1)
-    python = simulate(with_solver(scene, kernel="python"))
+    return np.loadtxt(out, delimiter=",", skiprows=1), simulate(with_solver(scene, kernel="python"))
+
+
+def test_p3_in_the_sanitized_c_host_is_clean_and_matches(sanitized_host, tmp_path):
+    """The whole of P3 in C, and the same tip as Python."""
+    table, python = sanitized_run(sanitized_host, load_scene(SCENARIOS / "pendulum_pid.toml"),
+                                  1e-3, tmp_path)
     assert np.abs(table[:, 2] - python.values["tip_y"]).max() < PARITY * 0.125
 
 
 def test_spin_up_with_stiffening_in_the_sanitized_c_host_is_clean_and_matches(sanitized_host,
                                                                               tmp_path):
-    """R4's ramp (5 s) in C under the sanitizers: the stiffening and foreshortening paths,
-    and the same tip as Python."""
+    """R4's ramp (5 s) in C: the stiffening and foreshortening paths, and the same tip as
+    Python."""
     scene = until(load_scene(SCENARIOS / "spinup_4.toml"), 5.0)
-    image = tmp_path / "r4.img"
-    image.write_bytes(plant_image(build_plant(scene)))
-    out = tmp_path / "r4.csv"
-    run = run_host(sanitized_host, "run", image, 5.0, 1e-2, out)
-    assert run.returncode == 0, run.stderr
-    assert "Sanitizer" not in run.stderr and "runtime error" not in run.stderr
-    table = np.loadtxt(out, delimiter=",", skiprows=1)
-    python = simulate(with_solver(scene, kernel="python"))
+    table, python = sanitized_run(sanitized_host, scene, 1e-2, tmp_path)
     for column, name in ((1, "v_tip"), (2, "u_tip")):
         peak = np.abs(python.values[name]).max()
         assert np.abs(table[:, column] - python.values[name]).max() < PARITY * peak

@@ -233,3 +233,48 @@ def test_spin_up_beam_against_the_geometrically_exact_chain(tmp_path, omega):
         except FlexfmuError:
             diverged = np.inf
     assert diverged > 10.0
+
+
+def test_a_lumped_mass_foreshortening_carries_exactly_its_centrifugal_stiffening():
+    """With stiffening, a lumped mass moves with its node's foreshortening: the inertia it
+    adds, second order in q, gives through dT/dq = omega^T dJ/dq omega / 2 the same modal
+    force as the d'Alembert centrifugal cases it replaces, for any spin (to round-off)."""
+    from flexfmu.modal.stiffening import case_fields, foreshortening_inertia
+    body = cantilever(20, tip=True)
+    st = body.stiffening
+    H = st.node_terms(20)
+    x, mass = body.coords[20], 50.0
+    C = foreshortening_inertia(x, mass, H)
+    rng = np.random.default_rng(7)
+    omega, q = rng.standard_normal(3), rng.standard_normal(body.n_modes)
+    # dT/dq_k = omega . (sum_l (C_kl + C_lk) q_l) omega / 2
+    from_energy = 0.5 * np.einsum("i,klij,l,j->k", omega, C + C.transpose(1, 0, 2, 3), q, omega)
+    products = np.array([omega[i] * omega[j] for i, j in
+                         ((0, 0), (1, 1), (2, 2), (0, 1), (1, 2), (0, 2))])
+    fields = case_fields(x[None, :])[6:, 0, :]                        # (6, 3)
+    G = -mass * np.einsum("ci,ikl->ckl", fields, H)                   # the replaced cases
+    from_cases = -np.einsum("c,ckl,l->k", products, G, q)
+    assert np.allclose(from_energy, from_cases, rtol=1e-12, atol=1e-12 * np.abs(from_cases).max())
+
+
+def test_the_pendulum_spun_over_the_top_against_the_chain(tmp_path):
+    """P2 driven to 18 rad/s in 5 s (1100 + 300 sin 3t N m) against eight welded segments:
+    the one body is off by 1.5e-3 m at 5 s; with stiffening, the 50 kg tip's foreshortening
+    in the inertia brings it to 1.1e-3 m (the stiffness of the tension itself changes the
+    tip by 1 %: the gap is in the phase, the tip's inertia)."""
+    from benchmarks.frames import segmented
+    def spin(text, stiff):
+        text = text.replace("offset = 1000.0", "offset = 1100.0")
+        return text.replace("rho_inf = 0.8", f"rho_inf = 0.8\nstiffening = {stiff}")
+    runs = {}
+    base = (SCENARIOS / "pendulum_torque.toml").read_text()
+    for name, text in (("chain", spin(segmented(8, attached=False), "false")),
+                       ("linear", spin(base, "false")), ("stiffening", spin(base, "true"))):
+        path = tmp_path / f"{name}.toml"
+        path.write_text(text)
+        runs[name] = simulate(load_scene(path))
+    gap = {k: np.hypot(runs[k].values["tip_x"] - runs["chain"].values["tip_x"],
+                       runs[k].values["tip_y"] - runs["chain"].values["tip_y"]).max()
+           for k in ("linear", "stiffening")}
+    assert 1.3e-3 < gap["linear"] < 1.7e-3
+    assert gap["stiffening"] < 0.8 * gap["linear"]

@@ -10,7 +10,8 @@ same span: V solves the reduced eigenproblem diag(omega^2) V = (I + P) V Lambda,
 modal quantity is written in the coordinates q = V q'. The span, and with it the kinematics,
 is unchanged.
 
-Its d'Alembert force joins the body's geometric-stiffening load cases at the node (see
+With stiffening, the mass moves with the node's foreshortening (second order in q, in its
+inertia) and its d'Alembert force joins the body's load cases at the node (see
 :mod:`.stiffening`). Against the same rigid body held by a weld constraint, the one difference is that the
 lumped inertia J_p keeps its body-axes orientation instead of turning with the node's
 elastic rotation: a term of order |Psi_k q| |J_p| in the energy.
@@ -29,6 +30,7 @@ import scipy.sparse as sp
 from ..fe.model import FEModel
 from .invariants import Invariants, inertia_invariants
 from .reduced_body import ReducedBody
+from .stiffening import foreshortening_inertia
 
 
 def point_invariants(coords: np.ndarray, modes: np.ndarray, mass: float,
@@ -63,25 +65,29 @@ def change_modal_basis(inv: Invariants, V: np.ndarray) -> Invariants:
         rotation_coupling_q=np.einsum("jk,jal,lm->kam", V, inv.rotation_coupling_q, V))
 
 
-def lump_point_mass(body: ReducedBody, node: int, mass: float,
-                    inertia: np.ndarray) -> ReducedBody:
+def lump_point_mass(body: ReducedBody, node: int, mass: float, inertia: np.ndarray, *,
+                    stiffening: bool = False) -> ReducedBody:
     """``body`` with a point mass [kg] and inertia (3, 3) [kg m^2, body axes] on node index
-    ``node``, in re-orthonormalised modal coordinates."""
+    ``node``, in re-orthonormalised modal coordinates. With ``stiffening`` (and terms at the
+    node) the mass moves with the node's foreshortening and stresses the body."""
     inertia = np.asarray(inertia, float)
     phi, psi = body.modes_t[node], body.modes_r[node]           # (3, m)
     modal_mass = np.eye(body.n_modes) + mass * phi.T @ phi + psi.T @ inertia @ psi
     omega2, V = sla.eigh(np.diag(body.stiffness), modal_mass)   # V^T (I + P) V = I
     omega2 = np.maximum(omega2, 0.0)
-    inv = add_invariants(body.invariants,
-                         point_invariants(body.coords[node], np.vstack([phi, psi]), mass, inertia))
-    stiffening = body.stiffening
-    if stiffening is not None:
-        with_mass = stiffening.with_point_mass(node, body.coords[node], mass)
-        if with_mass is None:
-            warnings.warn(f"{body.name}: the {mass:g} kg lumped at node {body.node_ids[node]} "
-                          "adds no geometric stiffening: only interface nodes carry it",
-                          stacklevel=2)
-        stiffening = (with_mass or stiffening).in_basis(V)
+    point = point_invariants(body.coords[node], np.vstack([phi, psi]), mass, inertia)
+    terms = body.stiffening
+    H = terms.node_terms(node) if terms is not None else None
+    if stiffening and terms is not None and H is None:
+        warnings.warn(f"{body.name}: the {mass:g} kg lumped at node {body.node_ids[node]} "
+                      "adds no geometric stiffening: only interface nodes carry it",
+                      stacklevel=2)
+    if stiffening and H is not None:
+        point = dataclasses.replace(point, inertia_qq=point.inertia_qq
+                                    + foreshortening_inertia(body.coords[node], mass, H))
+        terms = terms.with_point_mass(H, body.coords[node], mass)
+    inv = add_invariants(body.invariants, point)
+    stiffening_terms = terms.in_basis(V) if terms is not None else None
     digest = hashlib.sha256(f"{body.source_hash} lumped {node} {mass!r} ".encode()
                             + np.ascontiguousarray(inertia).tobytes()).hexdigest()
     return dataclasses.replace(
@@ -89,4 +95,4 @@ def lump_point_mass(body: ReducedBody, node: int, mass: float,
         damping=V.T @ body.damping @ V, modes_t=body.modes_t @ V, modes_r=body.modes_r @ V,
         invariants=change_modal_basis(inv, V),
         stress={k: (v if k.endswith("_centres") else v @ V) for k, v in body.stress.items()},
-        stiffening=stiffening)
+        stiffening=stiffening_terms)

@@ -52,10 +52,7 @@ from ..errors import InputError
 from .invariants import Invariants, minus_skew
 from .lumped import change_modal_basis
 from .reduced_body import ReducedBody
-from .stiffening import Stiffening
-
-# the six centrifugal products, Oe's columns: (xx, yy, zz, xy, yz, xz)
-PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (1, 2), (0, 2))
+from .stiffening import PAIRS, Stiffening    # PAIRS: Oe's columns xx yy zz xy yz xz
 STRUCTURES = {1: "diagonal", 2: "symmetric", 3: "full"}
 MAX_MODES = 1000
 MAX_NODES = 1_000_000

@@ -76,16 +76,37 @@ class Stiffening:
         return Stiffening(np.einsum("ik,cij,jl->ckl", V, self.inertial, V),
                           np.einsum("ik,ncij,jl->nckl", V, self.nodal, V), self.nodes)
 
-    def with_point_mass(self, node: int, point: np.ndarray, mass: float) -> "Stiffening":
-        """The terms with a point mass [kg] at ``point`` (3,) on node index ``node``: its
-        d'Alembert force -m v_c(point) per unit s_c acts at the node. A node without
-        unit-force cases adds nothing (None is returned, for the caller to report)."""
+    def node_terms(self, node: int) -> np.ndarray | None:
+        """H (3, m, m) of node index ``node``: G of a unit force along each body axis there,
+        which is also the node's foreshortening u2_i = -q^T H_i q / 2; None if the node has
+        no unit-force cases."""
         where = np.flatnonzero(self.nodes == node)
-        if not where.size:
-            return None
-        fields = case_fields(np.asarray(point, float)[None, :])[:, 0, :]     # (12, 3)
-        added = -mass * np.einsum("ci,ikl->ckl", fields, self.nodal[where[0]])
+        return self.nodal[where[0]] if where.size else None
+
+    def with_point_mass(self, H: np.ndarray, point: np.ndarray, mass: float) -> "Stiffening":
+        """The terms with a point mass [kg] at ``point`` (3,) on a node with terms ``H``:
+        its d'Alembert force -m v_c(point) per unit s_c of the frame's acceleration and
+        angular acceleration acts at the node. Its centrifugal force is left to the kinetic
+        energy, which holds it once the mass moves with the node's foreshortening
+        (:func:`foreshortening_inertia`)."""
+        fields = case_fields(np.asarray(point, float)[None, :])[:6, 0, :]    # (6, 3)
+        added = np.zeros_like(self.inertial)
+        added[:6] = -mass * np.einsum("ci,ikl->ckl", fields, H)
         return Stiffening(self.inertial + added, self.nodal, self.nodes)
+
+
+def foreshortening_inertia(point: np.ndarray, mass: float, H: np.ndarray) -> np.ndarray:
+    """The second-order inertia C (m, m, 3, 3) of a point mass [kg] at ``point`` (3,) on a
+    node that foreshortens by u2_i = -q^T H_i q / 2: its inertia about the body origin gains
+    m [2 (x . u2) I - x u2^T - u2 x^T], so J(q) = ... + sum_kl q_k q_l C_kl. Through
+    dT/dq = omega^T dJ/dq omega / 2 this is the mass's centrifugal stiffening, exactly the
+    d'Alembert-force case it replaces; and the mass's inertia follows the foreshortening
+    (a spinning pendulum's tip comes in as its beam bends)."""
+    x = np.asarray(point, float)
+    Hv = H.transpose(1, 2, 0)                                  # (m, m, 3): the vector H_kl
+    xh = Hv @ x                                                # (m, m)
+    outer = x[None, None, :, None] * Hv[:, :, None, :] + Hv[:, :, :, None] * x[None, None, None, :]
+    return -0.5 * mass * (2 * xh[:, :, None, None] * np.eye(3) - outer)
 
 
 def stiffening_terms(model: FEModel, modes: np.ndarray, reference: int | None,

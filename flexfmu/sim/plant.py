@@ -128,8 +128,9 @@ class _Builder:
         self.lumps = find_lumps(scene, self.reduced) if scene.solver.shortcuts else []
         for lump in self.lumps:
             rigid = scene.bodies[lump.rigid]
-            self.reduced[lump.flexible] = lump_point_mass(self.reduced[lump.flexible], lump.node,
-                                                          rigid.mass, rigid.inertia)
+            self.reduced[lump.flexible] = lump_point_mass(
+                self.reduced[lump.flexible], lump.node, rigid.mass, rigid.inertia,
+                stiffening=scene.solver.stiffening)
         self.host = {lump.rigid: lump.flexible for lump in self.lumps}
         self.names = [name for name in scene.bodies if name not in self.host]
         self.bodies, self.positions = [], []
