@@ -7,9 +7,11 @@ converges to the geometrically exact motion. Its tip in the hub frame from N = 8
 segments, extrapolated with the observed order (Richardson), is the reference; the
 difference between the finest chain and the extrapolation says how good it is. Against
 it: the scene's one body with stiffening, with 2, 4 and 8 fixed-interface modes (beside the
-tip's six constraint modes), and without stiffening (which diverges). Also what stiffening
-costs: P2 (5 s) in the native kernel with and without it, in one run. Written: CSV of the
-deviations and run times, the cost, and the tip's history.
+tip's six constraint modes), and without stiffening (which diverges). Also P2 spun over the
+top (1100 + 300 sin 3t N m) against eight welded segments, with and without stiffening, and
+what stiffening costs: P2 (5 s) in the native kernel with and without it, in one run.
+Written: CSV of the deviations and run times, the pendulum's gaps, the cost, and the tip's
+history.
 
     python -m benchmarks.spinup [--out benchmarks/results]
 """
@@ -99,6 +101,25 @@ def reference(omega: int, folder: Path) -> dict:
     return {"t": result.t, "tips": tips, "order": order, "exact": extrapolated}
 
 
+def pendulum_gaps(folder: Path) -> dict:
+    """The spun-over P2's one-body tip against eight welded segments [m], at 1, 3 and 5 s,
+    without and with stiffening."""
+    from benchmarks.frames import segmented
+
+    def spin(text, on):
+        text = text.replace("offset = 1000.0", "offset = 1100.0")
+        return text.replace("rho_inf = 0.8", f"rho_inf = 0.8\nstiffening = {str(on).lower()}")
+    base = (ROOT / "scenarios" / "pendulum_torque.toml").read_text()
+    chain, _ = run_text(spin(segmented(8, attached=False), False), folder, "p2_chain")
+    gaps = {}
+    for on in (False, True):
+        one, _ = run_text(spin(base, on), folder, f"p2_{on}")
+        d = np.hypot(one.values["tip_x"] - chain.values["tip_x"],
+                     one.values["tip_y"] - chain.values["tip_y"])
+        gaps["stiffening" if on else "linear"] = [float(d[one.t <= t].max()) for t in (1, 3, 5)]
+    return gaps
+
+
 def stiffening_cost(repeats: int = 7) -> tuple[float, float]:
     """The best of ``repeats`` wall times [s] of P2 (5 s, native kernel, plant built once)
     without and with stiffening."""
@@ -162,6 +183,15 @@ def main(argv=None) -> int:
                     for name, wall in (("P2 native", plain), ("P2 native, stiffening", stiffened)))
     print(f"P2 native: {plain / 5000 * 1e6:.2f} us per step, with stiffening "
           f"{stiffened / 5000 * 1e6:.2f} us ({stiffened / plain:.2f}x)")
+    with tempfile.TemporaryDirectory() as tmp:
+        gaps = pendulum_gaps(Path(tmp))
+    with (args.out / "spinup_pendulum.csv").open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["model", "gap_1s_m", "gap_3s_m", "gap_5s_m"])
+        w.writerows([name, *(f"{g:.3e}" for g in values)] for name, values in gaps.items())
+    for name, values in gaps.items():
+        print(f"P2 spun over, one body {name}: " + ", ".join(f"{g:.2e}" for g in values)
+              + " m at 1, 3, 5 s")
     _figure(histories, args.out / "spinup.png")
     return 0
 
