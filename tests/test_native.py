@@ -91,6 +91,22 @@ def test_stiffening_with_a_lumped_tip_and_gravity_matches():
     assert_parity(with_solver(scene, stiffening=True))
 
 
+@pytest.mark.parametrize("through", ["load", "weld"])
+def test_stiffening_by_forces_at_interface_nodes_matches(tmp_path, through):
+    """The clamped beam pulled at its tip by a force, or through a welded body (the
+    joint's reaction), released from its undeformed shape (0.2 s)."""
+    from test_stiffening import BEAM_COLUMN, TIP_LOADS, WELDED_PULLER
+    puller = WELDED_PULLER + TIP_LOADS.replace("BODY", "puller") if through == "weld" \
+        else TIP_LOADS.replace("BODY", "beam")
+    path = tmp_path / "pulled.toml"
+    path.write_text(BEAM_COLUMN.replace("PULLER", puller).replace("STIFFENING", "true")
+                    .replace('initial_state = "static"', 'initial_state = "assembled"')
+                    .replace("end_time = 1e-3", "end_time = 0.2"))
+    scene = load_scene(path)
+    assert build_plant(scene).system.stress_points
+    assert_parity(scene)
+
+
 def test_four_bar_with_a_redundant_loop_and_its_energy_matches():
     assert_parity(until(load_scene(SCENES / "fourbar.toml"), 1.0))
 
@@ -479,6 +495,21 @@ def test_inconsistent_stiffening_images_are_refused(tmp_path, record, change, me
     image = plant_image(build_plant(load_scene(path)))
     with pytest.raises(InputError, match=message):
         NativePlant(corrupt(image, record, change))
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda a: a[:-1], "not 6 per point"),
+    (_set(5, 0), "stress point 0 is not a joint's reaction or a force"),
+    (_set(2, 99), "stress point 0 is not a joint's reaction or a force"),
+], ids=["count", "sign", "load"])
+def test_damaged_stress_points_are_refused(tmp_path, change, message):
+    from test_stiffening import BEAM_COLUMN, TIP_LOADS
+    path = tmp_path / "pulled.toml"
+    path.write_text(BEAM_COLUMN.replace("PULLER", TIP_LOADS.replace("BODY", "beam"))
+                    .replace("STIFFENING", "true"))
+    image = plant_image(build_plant(load_scene(path)))
+    with pytest.raises(InputError, match=message):
+        NativePlant(corrupt(image, "stress_i", change))
 
 
 def test_missing_record_and_other_version_are_refused(p3):

@@ -278,3 +278,103 @@ def test_the_pendulum_spun_over_the_top_against_the_chain(tmp_path):
            for k in ("linear", "stiffening")}
     assert 1.3e-3 < gap["linear"] < 1.7e-3
     assert gap["stiffening"] < 0.8 * gap["linear"]
+
+
+BEAM_COLUMN = f"""
+[scene]
+name = "beam_column"
+
+[materials.steel]
+density = 7700.0
+youngs_modulus = 207e9
+poisson_ratio = 0.3
+
+[bodies.beam]
+type = "flexible"
+[bodies.beam.fe]
+mesh = "beam"
+material = "steel"
+start = [0.0, 0.0, 0.0]
+end = [{L}, 0.0, 0.0]
+elements = 20
+section = {{ shape = "rectangle", height_y = 0.1, width_z = 0.01 }}
+rotary_inertia = false
+[[bodies.beam.supports]]
+nodes = "start"
+[bodies.beam.modes]
+interface = ["end"]
+count = 6
+
+PULLER
+
+[[sensors]]
+name = "tip_y"
+type = "displacement"
+body = "beam"
+at = [{L}, 0.0, 0.0]
+component = "y"
+
+[solver]
+initial_state = "static"
+stiffening = STIFFENING
+
+[output]
+end_time = 1e-3
+interval = 1e-3
+"""
+TIP_LOADS = """
+[[loads]]
+name = "tension"
+type = "force"
+body = "BODY"
+at = [2.0, 0.0, 0.0]
+direction = [1.0, 0.0, 0.0]
+signal = { type = "constant", value = 20000.0 }
+
+[[loads]]
+name = "side"
+type = "force"
+body = "BODY"
+at = [2.0, 0.0, 0.0]
+direction = [0.0, 1.0, 0.0]
+signal = { type = "constant", value = 100.0 }
+"""
+WELDED_PULLER = """
+[bodies.puller]
+type = "rigid"
+mass = 1.0
+inertia = [1e-3, 1e-3, 1e-3]
+position = [2.0, 0.0, 0.0]
+
+[[joints]]
+name = "weld"
+type = "fixed"
+body_i = "beam"
+body_j = "puller"
+at = [2.0, 0.0, 0.0]
+"""
+
+
+@pytest.mark.parametrize("through", ["load", "weld"])
+def test_a_tension_at_the_tip_stiffens_the_cantilever_as_a_beam_column(tmp_path, through):
+    """A 20 kN tension at the tip of the clamped beam, applied there or through a welded
+    body (the joint's reaction), and 100 N sideways: the static tip deflection is the
+    beam-column's F/T (L - tanh(kL)/k), k^2 = T/EI (Timoshenko & Gere, Theory of Elastic
+    Stability, sec. 1.11), 16 % below F L^3 / (3 EI), to 1e-3; without stiffening it is
+    the latter."""
+    EI = STEEL.youngs_modulus * SECTION.iz
+    T, F = 20000.0, 100.0
+    k = np.sqrt(T / EI)
+    column = F / T * (L - np.tanh(k * L) / k)
+    plain = F * L**3 / (3 * EI)
+    puller = WELDED_PULLER + TIP_LOADS.replace("BODY", "puller") if through == "weld" \
+        else TIP_LOADS.replace("BODY", "beam")
+    deflection = {}
+    for on in (True, False):
+        path = tmp_path / f"{through}_{on}.toml"
+        path.write_text(BEAM_COLUMN.replace("PULLER", puller)
+                        .replace("STIFFENING", "true" if on else "false"))
+        deflection[on] = simulate(load_scene(path)).values["tip_y"][0]
+    assert deflection[True] == pytest.approx(column, rel=1e-3)
+    assert deflection[False] == pytest.approx(plain, rel=1e-3)
+    assert 0.8 < column / plain < 0.9

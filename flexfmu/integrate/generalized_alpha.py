@@ -238,7 +238,7 @@ class GeneralizedAlpha:
             self._evaluated = (q, states, M, J)
             res = M @ w_dot - f + J.T @ lam
             if self._stiffening:       # in the residual, not in the iteration matrix
-                res -= sys_.stiffening_forces(q, w, w_dot)
+                res -= sys_.stiffening_forces(q, w, w_dot, lam, t1, self.inputs)
             if not np.isfinite(res.sum() + phi.sum()):     # a NaN or inf anywhere
                 raise SolverError(f"t = {t1:.6g} s: non-finite residual in Newton iteration {it}")
             if self._lu is None or self._lu[1] != h:

@@ -29,8 +29,8 @@ def static_equilibrium(system: System, q: Configuration, *, t: float = 0.0, inpu
     def residual(qq):
         phi, J = system.constraints(qq, t=t, inputs=inputs)
         forces = system.forces(qq, w0, t, inputs)
-        if getattr(system, "stiffening", False):     # at rest: gravity's prestress alone
-            forces = forces + system.stiffening_forces(qq, w0, w0)
+        if getattr(system, "stiffening", False):     # at rest: gravity and the loads
+            forces = forces + system.stiffening_forces(qq, w0, w0, lam, t, inputs)
         return -forces + J.T @ lam, phi, J
 
     for _ in range(max_iterations):

@@ -17,6 +17,7 @@ from ..errors import SolverError
 from .body import BodyModel
 from .joints import EQUATIONS as EQUATIONS_OF
 from .joints import Joint, JointKind, coordinate, n_equations, primitives
+from .loads import MarkerLoad
 from .markers import Marker, MarkerKinematics
 from .rotations import expm_so3
 
@@ -55,6 +56,33 @@ class System:
         used = {i for jt in self.joints for i in (jt.marker_i, jt.marker_j)}
         used |= {i for ld in self.loads for i in ld.markers}
         self.dynamic_markers = sorted(used)       # the markers the equations of motion use
+        self.stress_points = self._stress_points() if self.stiffening else []
+
+    def _stress_points(self) -> list:
+        """The forces that stress a body at its interface nodes, (body, H (3, m, m), first
+        constraint row of the joint's coincident point or -1, sign, force load or None):
+        a joint's reaction (the force on marker j's body is +lambda of its dx, dy, dz rows,
+        on marker i's body -lambda) and an applied force at a node marker."""
+        def terms(marker):
+            mk = self.markers[marker]
+            if mk.body < 0 or mk.node is None or self.bodies[mk.body].reduced is None:
+                return None
+            st = self.bodies[mk.body].reduced.stiffening
+            return None if st is None else st.node_terms(mk.node)
+        points, row = [], 0
+        for joint in self.joints:
+            if joint.kind is not JointKind.PRISMATIC:           # dx, dy, dz come first
+                for marker, sign in ((joint.marker_i, -1.0), (joint.marker_j, 1.0)):
+                    H = terms(marker)
+                    if H is not None and np.any(H):
+                        points.append((self.markers[marker].body, H, row, sign, None))
+            row += n_equations(joint)
+        for load in self.loads:
+            if isinstance(load, MarkerLoad) and not load.torque:
+                H = terms(load.marker)
+                if H is not None and np.any(H):
+                    points.append((self.markers[load.marker].body, H, -1, 1.0, load))
+        return points
 
     # --- configuration ----------------------------------------------------------------
 
@@ -178,10 +206,14 @@ class System:
             return M, None
         return M, f + self.load_forces(q, w, t, inputs, states)
 
-    def stiffening_forces(self, q: Configuration, w: np.ndarray, w_dot: np.ndarray) -> np.ndarray:
-        """The geometric stiffening forces (n,) on the modal rows at velocities w and
-        accelerations w_dot (zero when stiffening is off). They depend on the
-        accelerations, so the integrators add them to the residual of the step."""
+    def stiffening_forces(self, q: Configuration, w: np.ndarray, w_dot: np.ndarray,
+                          lam: np.ndarray | None = None, t: float = 0.0,
+                          inputs=None) -> np.ndarray:
+        """The geometric stiffening forces (n,) on the modal rows at velocities w,
+        accelerations w_dot and multipliers lam, at time t (zero when stiffening is off):
+        the frame's motion and the forces at interface nodes (joint reactions, applied
+        forces). They depend on the accelerations and multipliers, so the integrators add
+        them to the residual of the step."""
         f = np.zeros(self.n)
         if not self.stiffening:
             return f
@@ -190,6 +222,18 @@ class System:
                 s = self.body_slice(b)
                 f[s.stop - body.n_modes:s.stop] = body.stiffening_forces(
                     q.A[b], q.a[b], w[s], w_dot[s], self.gravity)
+        active = {int(r): k for k, r in enumerate(self.active_rows)}
+        for b, H, row, sign, load in self.stress_points:
+            if load is not None:
+                force = load.signal(t, inputs or {}) * np.asarray(load.direction, float)
+            elif lam is None:
+                continue
+            else:
+                force = sign * np.array([lam[active[row + i]] if row + i in active else 0.0
+                                         for i in range(3)])
+            m = self.bodies[b].n_modes
+            stop = self.body_slice(b).stop
+            f[stop - m:stop] -= np.einsum("i,ikl,l->k", q.A[b].T @ force, H, q.a[b])
         return f
 
     def load_forces(self, q: Configuration, w, t: float, inputs, states=None) -> np.ndarray:
@@ -226,7 +270,8 @@ class System:
         w_dot, lam = solve_index1(M, J, f, -jdot_w, t)
         if self.stiffening:        # the stiffening at the accelerations without it: the
             # first-order term's own first order (one fixed-point pass)
-            w_dot, lam = solve_index1(M, J, f + self.stiffening_forces(q, w, w_dot), -jdot_w, t)
+            stiffening = self.stiffening_forces(q, w, w_dot, lam, t, inputs)
+            w_dot, lam = solve_index1(M, J, f + stiffening, -jdot_w, t)
         return w_dot, lam
 
     def input_jump(self, q: Configuration, w: np.ndarray, t: float, before: dict, after: dict,

@@ -15,7 +15,9 @@ unit load cases, each computed once at reduction:
 solved statically with the body held at its reference node (K u_c = F_c), whose axial
 forces (beams) or membrane stress resultants (shells) give the geometric stiffness
 K_G,c, projected on the modes: G_c = Phi^T K_G,c Phi. At run time the modal stiffness is
-K + sum_c s_c(t) G_c. An equilibrated set of loads (the motion's inertia with the joint
+K + sum_c s_c(t) G_c, plus the unit-force cases weighed by the forces at the interface
+nodes (joint reactions, applied forces; :meth:`flexfmu.mbs.system.System.stiffening_forces`).
+An equilibrated set of loads (the motion's inertia with the joint
 forces that cause it) stresses the body the same whichever node holds it; loads at the
 reference node give no stress. Element groups without a geometric stiffness (imported
 matrices) carry none.

@@ -181,6 +181,14 @@ def plant_image(plant) -> bytes:
             data = np.concatenate([data, np.asarray(plan.foreshortening, float).ravel()])
         sensor_i += [kind, a, b, int(quadratic), data.size]
         sensor_f.append(data)
+    stress_i, stress_f = [], []
+    active = {int(r): k for k, r in enumerate(system.active_rows)}
+    for b, H, row, sign, load in system.stress_points:
+        if load is None:
+            stress_i += [b, 0, *(active.get(row + i, -1) for i in range(3)), int(sign)]
+        else:
+            stress_i += [b, 1, system.loads.index(load), -1, -1, 1]
+        stress_f.append(H)
     ctrl = scene.controller
     controller_i = [sensors.index(ctrl.sensor), inputs.index(ctrl.output)] if ctrl else [0, 0]
     controller_f = [ctrl.kp, ctrl.ki, ctrl.kd, ctrl.period, ctrl.reference] if ctrl else \
@@ -202,6 +210,7 @@ def plant_image(plant) -> bytes:
         "body_i": np.array(body_i, np.int64), "body_f": flat(body_f),
         "stiffening": flat([b.reduced.stiffening.inertial for b in system.bodies
                             if system.stiffening and b.n_modes]),
+        "stress_i": np.array(stress_i, np.int64), "stress_f": flat(stress_f),
         "marker_i": np.array(marker_i, np.int64), "marker_f": flat(marker_f),
         "signal_i": np.array(signals.ints, np.int64).reshape(-1),
         "signal_f": np.array(signals.floats, float).reshape(-1),

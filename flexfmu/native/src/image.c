@@ -496,6 +496,54 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
         if (two) p->markers[l->marker_j].dynamic = 1;
     }
 
+    /* the forces that stress bodies at their interface nodes */
+    if (p->stiffening) {
+        const record *sp = find(r, "stress_i", T_I64, 0, 0);
+        if (!sp) goto fail;
+        if (sp->count % 6 || sp->count / 6 > (1 << 20)) {
+            bad(r, "record stress_i holds %llu items, not 6 per point",
+                (unsigned long long)sp->count);
+            goto fail;
+        }
+        p->n_stress_points = (int)(sp->count / 6);
+        const int64_t *si = ints(r, "stress_i", sp->count);
+        if (!si) goto fail;
+        uint64_t nh = 0;
+        for (int k = 0; k < p->n_stress_points; ++k) {
+            if (!in_range(r, "stress point body", si[6 * k], 0, p->n_bodies)) goto fail;
+            uint64_t m = (uint64_t)p->bodies[si[6 * k]].n_modes;
+            nh += 3 * m * m;
+        }
+        const double *H = floats(r, "stress_f", nh);
+        if (!H) goto fail;
+        p->stress_points = calloc((size_t)p->n_stress_points + 1, sizeof *p->stress_points);
+        if (!p->stress_points) goto memory;
+        for (int k = 0; k < p->n_stress_points; ++k) {
+            const int64_t *v = si + 6 * k;
+            fx_stress_point *pt = &p->stress_points[k];
+            int m = p->bodies[v[0]].n_modes, ok = m > 0 && (v[5] == 1 || v[5] == -1);
+            if (ok && v[1] == 1)
+                ok = in_range(r, "stress point load", v[2], 0, p->n_loads) &&
+                     p->loads[v[2]].kind == FX_FORCE && v[3] == -1 && v[4] == -1;
+            else if (ok && v[1] == 0)
+                for (int i = 0; i < 3 && ok; ++i)
+                    ok = in_range(r, "stress point row", v[2 + i], -1, p->n_active);
+            else
+                ok = 0;
+            if (!ok) {
+                bad(r, "stress point %d is not a joint's reaction or a force on a flexible body",
+                    k);
+                goto fail;
+            }
+            pt->body = (int)v[0];
+            pt->load = v[1] == 1 ? (int)v[2] : -1;
+            for (int i = 0; i < 3; ++i) pt->rows[i] = v[1] == 0 ? (int)v[2 + i] : -1;
+            pt->sign = (double)v[5];
+            pt->H = H;
+            H += 3 * (size_t)m * m;
+        }
+    }
+
     /* inputs, initial state, controller */
     p->input_start = floats(r, "input_start", (uint64_t)p->n_inputs);
     uint64_t q_size = 12 * (uint64_t)p->n_bodies + (uint64_t)p->n_modes_total;
@@ -633,6 +681,7 @@ void fx_plant_free(fx_plant *p)
     free(p->markers);
     free(p->joints);
     free(p->loads);
+    free(p->stress_points);
     free(p->signals);
     free(p->sensors);
     free(p->active_rows);

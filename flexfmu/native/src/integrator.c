@@ -77,7 +77,7 @@ fx_status fx_index1(fx_instance *in, const double *q, const double *w, double t,
     memcpy(in->rhs0, out, (size_t)(n + nc) * sizeof(double));
     fx_status st = solve_index1(in, in->M, in->J, out, t);
     if (st) return st;
-    fx_add_stiffening(in, q, w, out, 1.0, in->rhs0);
+    fx_add_stiffening(in, q, w, out, out + n, t, 1.0, in->rhs0);
     memcpy(out, in->rhs0, (size_t)(n + nc) * sizeof(double));
     fx_saddle_solve(&in->index1, out);
     return FX_OK;
@@ -226,7 +226,7 @@ static fx_status attempt(fx_instance *in, double h, double *err)
             for (int i = 0; i < n; ++i) in->res[i] += Jk[i] * lam[k];
         }
         if (p->stiffening) /* in the residual, not in the iteration matrix */
-            fx_add_stiffening(in, tr->q_eval, w, w_dot, -1.0, in->res);
+            fx_add_stiffening(in, tr->q_eval, w, w_dot, lam, t1, -1.0, in->res);
         for (int i = 0; i < n; ++i) check += in->res[i];
         for (int k = 0; k < nc; ++k) check += in->phi[k];
         if (!isfinite(check)) {

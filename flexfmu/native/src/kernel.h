@@ -43,6 +43,15 @@ typedef struct {
     int kind, marker_i, marker_j, motion, first_row, n_rows;
 } fx_joint;
 
+/* A force that stresses a flexible body at an interface node (with stiffening): a joint's
+ * reaction (sign times the multipliers of its active dx, dy, dz rows; -1: removed) or an
+ * applied force (load index). H (3, m, m): the node's unit-force cases. */
+typedef struct {
+    int body, load, rows[3];
+    double sign;
+    const double *H;
+} fx_stress_point;
+
 enum { FX_FORCE = 0, FX_TORQUE = 1, FX_JOINT_MOTOR = 2, FX_SPRING_DAMPER = 3 };
 typedef struct {
     int kind, marker_i, marker_j, signal;
@@ -94,6 +103,8 @@ struct fx_plant {
     double step, rho_inf, newton_tol, tolerance; /* tolerance 0: fixed step */
     int max_iterations, keep_factors;
     int stiffening; /* the flexible bodies' first-order geometric stiffening is on */
+    int n_stress_points;
+    fx_stress_point *stress_points;
     const double *input_start;
     const double *q0, *w0; /* per body r (3), A (9), a (m); then w (n) */
     int has_controller, controller_sensor, controller_output;
@@ -194,7 +205,7 @@ void fx_constraint_time_derivatives(const fx_plant *p, double t, double *dtt);
 double fx_signal_value(const fx_plant *p, int k, double t, const double *inputs);
 double fx_signal_curvature(const fx_plant *p, int k, double t);
 void fx_add_stiffening(const fx_instance *in, const double *q, const double *w, const double *w_dot,
-                       double sign, double *out);
+                       const double *lam, double t, double sign, double *out);
 void fx_foreshortening(const fx_plant *p, const double *q, int b, const double *H, double *u2,
                        double *global);
 const double *fx_body_modes(const fx_plant *p, const double *q, int b);

@@ -368,7 +368,7 @@ static void body_terms(fx_instance *in, int b, const double *q, const double *w,
  * acceleration in body axes, the products omega_i omega_j) weigh G, and the force is
  * -(sum_c s_c G_c) a (flexfmu/modal/stiffening.py). */
 void fx_add_stiffening(const fx_instance *in, const double *q, const double *w, const double *w_dot,
-                       double sign, double *out)
+                       const double *lam, double t, double sign, double *out)
 {
     const fx_plant *p = in->plant;
     const double *g = p->gravity;
@@ -403,6 +403,30 @@ void fx_add_stiffening(const fx_instance *in, const double *q, const double *w, 
                 e += s[c] * r;
             }
             out[first + k] -= sign * e;
+        }
+    }
+    for (int k = 0; k < p->n_stress_points; ++k) { /* forces at interface nodes */
+        const fx_stress_point *pt = &p->stress_points[k];
+        const fx_body *B = &p->bodies[pt->body];
+        const double *qb = body_q(p, q, pt->body), *A = qb + 3, *a = qb + 12;
+        int m = B->n_modes, first = B->offset + B->n_dof - m;
+        double F[3] = {0}, Fb[3];
+        if (pt->load >= 0) {
+            const fx_load *l = &p->loads[pt->load];
+            double value = fx_signal_value(p, l->signal, t, in->inputs);
+            for (int i = 0; i < 3; ++i) F[i] = value * l->data[i];
+        } else
+            for (int i = 0; i < 3; ++i) F[i] = pt->rows[i] >= 0 ? pt->sign * lam[pt->rows[i]] : 0.0;
+        for (int i = 0; i < 3; ++i) Fb[i] = A[i] * F[0] + A[3 + i] * F[1] + A[6 + i] * F[2];
+        for (int kk = 0; kk < m; ++kk) {
+            double e = 0;
+            for (int i = 0; i < 3; ++i) {
+                const double *row = pt->H + ((size_t)i * m + kk) * m;
+                double r = 0;
+                for (int l = 0; l < m; ++l) r += row[l] * a[l];
+                e += Fb[i] * r;
+            }
+            out[first + kk] -= sign * e;
         }
     }
 }
