@@ -15,7 +15,7 @@ from flexfmu.errors import InputError
 from flexfmu.fe import BeamSection, Material, straight_beam
 from flexfmu.modal.cache import default_cache_dir
 from flexfmu.modal.reduced_body import Reduction, reduce
-from flexfmu.modal.sid import SIDWarning, body_to_sid, parse_sid, read_sid, sid_to_body, sid_text
+from flexfmu.modal.sid import SIDWarning, body_to_sid, parse_sid, read_sid, sid_to_body
 from flexfmu.scene import load_scene
 from flexfmu.sim.plant import reduce_body
 from flexfmu.sim.run import simulate

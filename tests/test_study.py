@@ -160,9 +160,11 @@ def test_the_same_study_on_a_scheduler_started_on_its_own(tmp_path):
 
 
 def test_study_mistakes_are_named(tmp_path):
-    """A key the scenario does not have, a metric on a sensor it does not have, and a range
+    """A key the scenario does not have (or a table), a metric on a sensor it does not have, and a range
     where the grid wants values: each an error naming the study file and key, before any run."""
     cases = [('"controller.kp" = [', '"controller.kq" = [', "controller.kq"),
+             ('"controller.kp" = [', '"controlers.kp" = [',
+              "controlers = 'controlers': no such table in the scenario"),
              ('sensor = "tip_y", kind = "final"', 'sensor = "tip_w", kind = "final"',
               "metrics.tip_final.sensor = 'tip_w'"),
              ('"bodies.tip_mass.mass" = [30.0, 35.0, 40.0, 45.0, 50.0, 55.0, 60.0, 65.0, 70.0, 75.0]',

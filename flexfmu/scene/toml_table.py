@@ -81,7 +81,7 @@ def _number_at(data: dict, key: str, where: str):
             node = node.get(part) if isinstance(node, dict) else None
         if node is None:
             raise InputError("no such table in the scenario", where=where,
-                             field=".".join(parts[:depth + 1]), value=value)
+                             field=".".join(parts[:depth + 1]), value=part)
     last = parts[-1]
     old = node.get(last) if isinstance(node, dict) else None
     if isinstance(old, bool) or not isinstance(old, (int, float)):
