@@ -296,9 +296,7 @@ def _foreshortening(system: System, marker: int):
     mk = system.markers[marker]
     if not system.stiffening or mk.body < 0 or mk.node is None:
         return None
-    st = system.bodies[mk.body].reduced.stiffening
-    where = np.flatnonzero(st.nodes == mk.node)
-    return st.nodal[where[0]] if where.size else None
+    return system.bodies[mk.body].reduced.stiffening.node_terms(mk.node)
 
 
 def _sensor_plan(spec, system: System, bld: _Builder, marker, joint_markers, undeformed):
