@@ -17,8 +17,29 @@ from flexfmu.sim.run import simulate
 from conftest import SCENARIOS
 
 L = 2.0
-SECTION = BeamSection.rectangle(height_y=0.1, width_z=0.01)
+SECTION_HEIGHT, SECTION_WIDTH = 0.1, 0.01
+SECTION = BeamSection.rectangle(height_y=SECTION_HEIGHT, width_z=SECTION_WIDTH)
 STEEL = Material(7700.0, 207e9, 0.3)
+
+
+# the uniform steel beam of the tests, as a scene's body "beam" (its modes table to follow)
+STEEL_BEAM = f"""
+[materials.steel]
+density = {STEEL.density}
+youngs_modulus = {STEEL.youngs_modulus}
+poisson_ratio = {STEEL.poisson_ratio}
+
+[bodies.beam]
+type = "flexible"
+[bodies.beam.fe]
+mesh = "beam"
+material = "steel"
+start = [0.0, 0.0, 0.0]
+end = [{L}, 0.0, 0.0]
+elements = 20
+section = {{ shape = "rectangle", height_y = {SECTION_HEIGHT}, width_z = {SECTION_WIDTH} }}
+rotary_inertia = false
+"""
 
 
 def cantilever(elements: int, n_modes: int = 6, *, tip: bool = False) -> ReducedBody:
@@ -99,23 +120,7 @@ def test_spinning_beam_under_a_flap_load_settles_at_the_stiffened_deflection(tmp
     text = f"""
 [scene]
 name = "spinning_beam"
-
-[materials.steel]
-density = 7700.0
-youngs_modulus = 207e9
-poisson_ratio = 0.3
-
-[bodies.beam]
-type = "flexible"
-[bodies.beam.fe]
-mesh = "beam"
-material = "steel"
-start = [0.0, 0.0, 0.0]
-end = [{L}, 0.0, 0.0]
-elements = 20
-section = {{ shape = "rectangle", height_y = 0.1, width_z = 0.01 }}
-rotary_inertia = false
-[bodies.beam.modes]
+{STEEL_BEAM}[bodies.beam.modes]
 interface = ["start", "end"]
 frame = "start"
 count = 4
@@ -283,23 +288,7 @@ def test_the_pendulum_spun_over_the_top_against_the_chain(tmp_path):
 BEAM_COLUMN = f"""
 [scene]
 name = "beam_column"
-
-[materials.steel]
-density = 7700.0
-youngs_modulus = 207e9
-poisson_ratio = 0.3
-
-[bodies.beam]
-type = "flexible"
-[bodies.beam.fe]
-mesh = "beam"
-material = "steel"
-start = [0.0, 0.0, 0.0]
-end = [{L}, 0.0, 0.0]
-elements = 20
-section = {{ shape = "rectangle", height_y = 0.1, width_z = 0.01 }}
-rotary_inertia = false
-[[bodies.beam.supports]]
+{STEEL_BEAM}[[bodies.beam.supports]]
 nodes = "start"
 [bodies.beam.modes]
 interface = ["end"]

@@ -63,26 +63,36 @@ class System:
         constraint row of the joint's coincident point or -1, sign, force load or None):
         a joint's reaction (the force on marker j's body is +lambda of its dx, dy, dz rows,
         on marker i's body -lambda) and an applied force at a node marker."""
-        def terms(marker):
-            mk = self.markers[marker]
-            if mk.body < 0 or mk.node is None or self.bodies[mk.body].reduced is None:
-                return None
-            st = self.bodies[mk.body].reduced.stiffening
-            return None if st is None else st.node_terms(mk.node)
         points, row = [], 0
         for joint in self.joints:
             if joint.kind is not JointKind.PRISMATIC:           # dx, dy, dz come first
                 for marker, sign in ((joint.marker_i, -1.0), (joint.marker_j, 1.0)):
-                    H = terms(marker)
+                    H = self.node_terms(marker)
                     if H is not None and np.any(H):
                         points.append((self.markers[marker].body, H, row, sign, None))
             row += n_equations(joint)
         for load in self.loads:
             if isinstance(load, MarkerLoad) and not load.torque:
-                H = terms(load.marker)
+                H = self.node_terms(load.marker)
                 if H is not None and np.any(H):
                     points.append((self.markers[load.marker].body, H, -1, 1.0, load))
         return points
+
+    def node_terms(self, marker: int) -> np.ndarray | None:
+        """H (3, m, m) of a marker's node when stiffening is on: the unit-force cases of
+        its body there (:meth:`flexfmu.modal.stiffening.Stiffening.node_terms`), else None."""
+        mk = self.markers[marker]
+        if not self.stiffening or mk.body < 0 or mk.node is None:
+            return None
+        st = self.bodies[mk.body].reduced.stiffening
+        return None if st is None else st.node_terms(mk.node)
+
+    def point_rows(self, row: int) -> list[int]:
+        """The active indices of the constraint rows row, row + 1, row + 2 (a joint's dx,
+        dy, dz), -1 for one removed as redundant."""
+        where = np.searchsorted(self.active_rows, [row, row + 1, row + 2])
+        return [int(k) if k < self.active_rows.size and self.active_rows[k] == row + i else -1
+                for i, k in enumerate(where)]
 
     # --- configuration ----------------------------------------------------------------
 
@@ -222,15 +232,13 @@ class System:
                 s = self.body_slice(b)
                 f[s.stop - body.n_modes:s.stop] = body.stiffening_forces(
                     q.A[b], q.a[b], w[s], w_dot[s], self.gravity)
-        active = {int(r): k for k, r in enumerate(self.active_rows)}
         for b, H, row, sign, load in self.stress_points:
             if load is not None:
                 force = load.signal(t, inputs or {}) * np.asarray(load.direction, float)
             elif lam is None:
                 continue
             else:
-                force = sign * np.array([lam[active[row + i]] if row + i in active else 0.0
-                                         for i in range(3)])
+                force = sign * np.array([lam[k] if k >= 0 else 0.0 for k in self.point_rows(row)])
             m = self.bodies[b].n_modes
             stop = self.body_slice(b).stop
             f[stop - m:stop] -= np.einsum("i,ikl,l->k", q.A[b].T @ force, H, q.a[b])

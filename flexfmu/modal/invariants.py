@@ -105,16 +105,31 @@ def nodal_translations(model: FEModel, vectors: np.ndarray) -> np.ndarray:
     return out
 
 
+def at_translations(model: FEModel, vectors: np.ndarray) -> np.ndarray:
+    """(n, k) DOF vectors of nodal vectors (N, 3, k): their components at the translation
+    DOFs, 0 at the rotations."""
+    t = model.dofs[:, 1] < 3
+    out = np.zeros((model.n_dof, vectors.shape[2]))
+    out[t] = vectors[model.dofs[t, 0], model.dofs[t, 1]]
+    return out
+
+
+def rigid_rotations(model: FEModel) -> np.ndarray:
+    """R0 (n, 3): the DOF vectors of unit rigid rotations about the body axes through the
+    origin, e_i x x at the translations and e_i at the rotations."""
+    R0 = rotation_field(model, model.coords[:, :, None])[:, :, 0]
+    rot = model.dofs[:, 1] >= 3
+    R0[rot, model.dofs[rot, 1] - 3] = 1.0
+    return R0
+
+
 def inertia_invariants(model: FEModel, modes: np.ndarray) -> Invariants:
     """Invariants of ``model`` with mode shapes ``modes`` (n, m), body origin at the FE origin."""
     M = model.mass
     m = modes.shape[1]
     T = translation_vectors(model)
-    t = model.dofs[:, 1] < 3
-    positions = np.where(t, model.coords[model.dofs[:, 0], np.minimum(model.dofs[:, 1], 2)], 0.0)
-    R0 = rotation_field(model, model.coords[:, :, None])[:, :, 0]
-    rot = model.dofs[:, 1] >= 3
-    R0[rot, model.dofs[rot, 1] - 3] = 1.0
+    positions = at_translations(model, model.coords[:, :, None])[:, 0]
+    R0 = rigid_rotations(model)
     R1 = rotation_field(model, nodal_translations(model, modes))   # (n, 3, m)
     MT, MR0, MPhi = M @ T, M @ R0, M @ modes
     MR1 = (M @ R1.reshape(model.n_dof, 3 * m)).reshape(model.n_dof, 3, m)

@@ -32,7 +32,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..fe.model import FEModel
-from .invariants import rotation_field, translation_vectors
+from .invariants import at_translations, rigid_rotations, translation_vectors
 
 CASES = ("a_x", "a_y", "a_z", "alpha_x", "alpha_y", "alpha_z",
          "omega_xx", "omega_yy", "omega_zz", "omega_xy", "omega_yz", "omega_xz")
@@ -125,18 +125,8 @@ def stiffening_terms(model: FEModel, modes: np.ndarray, reference: int | None,
         held[model.dof_table[reference][model.dof_table[reference] >= 0]] = True
     free = np.flatnonzero(~held)
     M = model.mass.tocsr()
-    positions = np.zeros((model.n_nodes, 3, 1))
-    positions[:, :, 0] = model.coords
-    x_field = rotation_field(model, positions)          # (n, 3, 1): e_i x x at translations
-    R0 = x_field[:, :, 0].copy()
-    rot = model.dofs[:, 1] >= 3
-    R0[rot, model.dofs[rot, 1] - 3] = 1.0
-    translations = model.dofs[:, 1] < 3
-    centrifugal = np.zeros((n, 6))
-    fields = centrifugal_fields(model.coords)          # (6, N, 3)
-    centrifugal[translations] = fields[:, model.dofs[translations, 0],
-                                       model.dofs[translations, 1]].T
-    V = np.column_stack([translation_vectors(model), R0, centrifugal])    # (n, 12)
+    centrifugal = at_translations(model, centrifugal_fields(model.coords).transpose(1, 2, 0))
+    V = np.column_stack([translation_vectors(model), rigid_rotations(model), centrifugal])
     interface = np.asarray(interface, dtype=np.int64)
     nodal = np.zeros((n, 3 * interface.size))
     for k, node in enumerate(interface):

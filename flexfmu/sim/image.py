@@ -182,10 +182,9 @@ def plant_image(plant) -> bytes:
         sensor_i += [kind, a, b, int(quadratic), data.size]
         sensor_f.append(data)
     stress_i, stress_f = [], []
-    active = {int(r): k for k, r in enumerate(system.active_rows)}
     for b, H, row, sign, load in system.stress_points:
         if load is None:
-            stress_i += [b, 0, *(active.get(row + i, -1) for i in range(3)), int(sign)]
+            stress_i += [b, 0, *system.point_rows(row), int(sign)]
         else:
             stress_i += [b, 1, system.loads.index(load), -1, -1, 1]
         stress_f.append(H)

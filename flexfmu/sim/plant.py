@@ -276,7 +276,9 @@ class SensorPlan:
     (``data`` (2, 3, m)), shell_stress (``data`` (3, m)), acceleration, reaction (``index``
     = active constraint row), energy (``name`` = component). With stiffening, position and
     displacement sensors at an interface node add its foreshortening, body axes
-    u2_i = -a^T H_i a / 2 with ``foreshortening`` H (3, m, m) (see ``_foreshortening``)."""
+    u2_i = -a^T H_i a / 2 with ``foreshortening`` H (3, m, m): the geometric stiffness of
+    a unit force along body axis i at the node is the second-order displacement it works on
+    (virtual work on the unit-force case, :mod:`flexfmu.modal.stiffening`)."""
 
     kind: str
     marker: int = -1
@@ -288,17 +290,6 @@ class SensorPlan:
     foreshortening: np.ndarray | None = None
 
 
-def _foreshortening(system: System, marker: int):
-    """H (3, m, m) of a marker's node with stiffening on, else None: the geometric
-    stiffness of a unit force along body axis i at the node is the second-order
-    displacement it works on, u2_i = -a^T H_i a / 2 (the shortening of a bent beam along
-    its axis; virtual work on the unit-force case, :mod:`flexfmu.modal.stiffening`)."""
-    mk = system.markers[marker]
-    if not system.stiffening or mk.body < 0 or mk.node is None:
-        return None
-    return system.bodies[mk.body].reduced.stiffening.node_terms(mk.node)
-
-
 def _sensor_plan(spec, system: System, bld: _Builder, marker, joint_markers, undeformed):
     """The plan of one sensor; displacements are measured from ``undeformed``."""
     c = COMPONENTS.get(spec.component, 0)
@@ -306,10 +297,10 @@ def _sensor_plan(spec, system: System, bld: _Builder, marker, joint_markers, und
         return SensorPlan(spec.kind, marker=marker, index=c)
     if spec.kind == "position":
         return SensorPlan(spec.kind, marker=marker, index=c,
-                          foreshortening=_foreshortening(system, marker))
+                          foreshortening=system.node_terms(marker))
     if spec.kind == "displacement":
         mk = system.markers[marker]
-        H = _foreshortening(system, marker)
+        H = system.node_terms(marker)
         if spec.frame == "body" and mk.node is not None:
             phi = system.bodies[mk.body].reduced.modes_t[mk.node][c]
             return SensorPlan("node_displacement", body=mk.body, index=c, data=phi,

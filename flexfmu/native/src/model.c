@@ -363,6 +363,23 @@ static void body_terms(fx_instance *in, int b, const double *q, const double *w,
     }
 }
 
+/* out[k] -= sign sum_c w_c (G_c a)_k over k < m for n stacked (m, m) matrices G: the
+ * modal force of a weighted set of stiffening cases. */
+static void subtract_weighted(const double *G, const double *weights, int n, int m, const double *a,
+                              double sign, double *out)
+{
+    for (int k = 0; k < m; ++k) {
+        double e = 0;
+        for (int c = 0; c < n; ++c) {
+            const double *row = G + ((size_t)c * m + k) * m;
+            double r = 0;
+            for (int l = 0; l < m; ++l) r += row[l] * a[l];
+            e += weights[c] * r;
+        }
+        out[k] -= sign * e;
+    }
+}
+
 /* BodyModel.stiffening_forces, times sign, added to the modal rows of out (n): the
  * intensities s (12) of the unit load cases (frame acceleration minus gravity and angular
  * acceleration in body axes, the products omega_i omega_j) weigh G, and the force is
@@ -394,16 +411,7 @@ void fx_add_stiffening(const fx_instance *in, const double *q, const double *w, 
             s[11] = om[0] * om[2];
         }
         for (int i = 0; i < 3; ++i) s[i] = A[i] * acc[0] + A[3 + i] * acc[1] + A[6 + i] * acc[2];
-        for (int k = 0; k < m; ++k) {
-            double e = 0;
-            for (int c = 0; c < 12; ++c) {
-                const double *row = B->G + ((size_t)c * m + k) * m;
-                double r = 0;
-                for (int l = 0; l < m; ++l) r += row[l] * a[l];
-                e += s[c] * r;
-            }
-            out[first + k] -= sign * e;
-        }
+        subtract_weighted(B->G, s, 12, m, a, sign, out + first);
     }
     for (int k = 0; k < p->n_stress_points; ++k) { /* forces at interface nodes */
         const fx_stress_point *pt = &p->stress_points[k];
@@ -418,16 +426,7 @@ void fx_add_stiffening(const fx_instance *in, const double *q, const double *w, 
         } else
             for (int i = 0; i < 3; ++i) F[i] = pt->rows[i] >= 0 ? pt->sign * lam[pt->rows[i]] : 0.0;
         for (int i = 0; i < 3; ++i) Fb[i] = A[i] * F[0] + A[3 + i] * F[1] + A[6 + i] * F[2];
-        for (int kk = 0; kk < m; ++kk) {
-            double e = 0;
-            for (int i = 0; i < 3; ++i) {
-                const double *row = pt->H + ((size_t)i * m + kk) * m;
-                double r = 0;
-                for (int l = 0; l < m; ++l) r += row[l] * a[l];
-                e += Fb[i] * r;
-            }
-            out[first + kk] -= sign * e;
-        }
+        subtract_weighted(pt->H, Fb, 3, m, a, sign, out + first);
     }
 }
 
