@@ -44,8 +44,9 @@ PID = dict(reference=0.05, period=1e-3, kp=5000.0, ki=7000.0, kd=1300.0)
 TARGET = 5e-5                     # m: the accuracy at which the tools are compared
 
 
-def exudyn_pendulum(elements: int, h: float, end_time: float, pid: bool):
-    """(t, tip_x, tip_y) on a 1 ms grid from Exudyn's ANCF model of scene P."""
+def exudyn_pendulum(elements: int, h: float, end_time: float, pid: bool, torque=None):
+    """(t, tip_x, tip_y) on a 1 ms grid from Exudyn's ANCF model of scene P; ``torque``: the
+    motor torque [N m] as a function of t, in place of the PID (or of none)."""
     import exudyn as exu
     from exudyn.itemInterface import (Cable2D, LoadTorqueVector, MarkerBodyRigid,
                                       ObjectMassPoint2D, SensorNode)
@@ -63,7 +64,9 @@ def exudyn_pendulum(elements: int, h: float, end_time: float, pid: bool):
     tip = mbs.AddObject(ObjectMassPoint2D(mass=TIP, nodeNumber=nodes[-1]))
     mbs.AddLoad(_gravity_on(mbs, tip))
     root = mbs.AddMarker(MarkerBodyRigid(bodyNumber=objects[0], localPosition=[0, 0, 0]))
-    motor = mbs.AddLoad(LoadTorqueVector(markerNumber=root, loadVector=[0, 0, 0]))
+    motor = mbs.AddLoad(LoadTorqueVector(markerNumber=root, loadVector=[0, 0, 0]) if torque is None
+                        else LoadTorqueVector(markerNumber=root, loadVector=[0, 0, 0],
+                                              loadVectorUserFunction=lambda mbs_, t, v: [0, 0, torque(t)]))
     sensor = mbs.AddSensor(SensorNode(nodeNumber=nodes[-1], storeInternal=True,
                                       outputVariableType=exu.OutputVariableType.Position))
     if pid:

@@ -116,6 +116,21 @@ def test_mode_selection_by_count_and_cutoff(beam):
     assert clamped.size == 5 and cb.shapes.shape[1] == 6 + clamped.size
 
 
+def test_more_modes_than_the_body_has_is_an_error_naming_the_count(steel):
+    """A one-element beam held at both ends has no interior to take fixed-interface modes
+    from; two elements have 6 interior DOFs; a free four-element beam has 24 elastic ones."""
+    one = straight_beam([0, 0, 0], [1, 0, 0], 1, SECTION, steel)
+    two = straight_beam([0, 0, 0], [1, 0, 0], 2, SECTION, steel)
+    for model, nodes, count, left in ((one, [0, 1], 1, 0), (two, [0, 2], 7, 6)):
+        with pytest.raises(InputError, match=f"than the {left} elastic") as err:
+            craig_bampton(model, nodes, count)
+        assert err.value.field == "count" and err.value.value == count
+    assert craig_bampton(two, [0, 2], 6).shapes.shape[1] == 6 + 6
+    assert craig_bampton(one, [0, 1], None, max_frequency_hz=100.0).shapes.shape[1] == 6
+    with pytest.raises(InputError, match="than the 24 elastic"):
+        normal_modes(straight_beam([0, 0, 0], [2, 0, 0], 4, SECTION, steel), 25)
+
+
 def test_invariants_mass_centre_and_inertia(beam, steel):
     """Beam plus a 50 kg tip mass: invariants against rigid-body mechanics by hand."""
     tip = int(beam.node_set("end")[0])

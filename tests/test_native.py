@@ -107,6 +107,16 @@ def test_stiffening_by_forces_at_interface_nodes_matches(tmp_path, through):
     assert_parity(scene)
 
 
+def test_a_shell_spun_about_its_welded_edge_matches(tmp_path):
+    """The strip of 20 x 2 shell elements spun about its edge (test_stiffening), 2 s: the
+    membrane cases of a shell and the reactions of three welds on its edge. The
+    constraint residuals are round-off in both, of different size (seen 7e-13 and 4e-16)."""
+    from test_stiffening import spun_plate
+    path = tmp_path / "spun_plate.toml"
+    path.write_text(spun_plate(20, 2, 4))
+    assert_parity(until(load_scene(path), 2.0), residual=1e-12)
+
+
 def test_four_bar_with_a_redundant_loop_and_its_energy_matches():
     assert_parity(until(load_scene(SCENES / "fourbar.toml"), 1.0))
 

@@ -1,6 +1,8 @@
 """First-order geometric stiffening: the reduction's load cases against beam theory, and
 the run-time term against the reduction's."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import scipy.linalg as sla
@@ -215,21 +217,116 @@ def test_a_spinning_plate_strip_stiffens_as_the_beam_it_resembles():
     assert abs(errors[1]) < abs(errors[0]) < 1e-2
 
 
-@pytest.mark.parametrize("omega", [6, 4])
-def test_spin_up_beam_against_the_geometrically_exact_chain(tmp_path, omega):
-    """R6 and R4 (SCENES.md): the scene's one body with stiffening against the same beam
-    as 8, 16, 32 welded segments, extrapolated (benchmarks/spinup.py; the chains converge at
-    order ~2, the finest within 1e-3 m of the extrapolation): v_tip within 1e-3 m and u_tip,
-    foreshortening included, within 1e-4 m over the 20 s (seen R6 5e-4 and 1.5e-5 m, R4
-    1.9e-4 and 5e-6 m). Without stiffening the same body diverges, as its first bending
-    frequency, 3.80 rad/s, lies below the spin."""
-    from benchmarks.spinup import reference, variant
-    ref = reference(omega, tmp_path)
-    assert 1.7 < ref["order"] < 2.5
+def spun_strip(body: str, mesh: str, modes: int, stiffening: bool) -> str:
+    """A 2 m x 0.1 m x 0.01 m steel strip (Poisson ratio 0: the beam it resembles) clamped
+    along its short edge at x = 0 and spun about that edge (Y) to 20 rad/s in 5 s, 7 s in
+    all: a shell spun about an edge, or the beam along its centre line; ``mesh`` is the FE
+    table's body and ``body`` joins it (the hub) and the sensors at the tip's centre."""
+    return f"""
+[scene]
+name = "spun_strip"
+gravity = [0.0, 0.0, 0.0]
+[materials.steel]
+density = 7700.0
+youngs_modulus = 207e9
+poisson_ratio = 0.0
+{mesh}
+[bodies.strip.modes]
+interface = [[0.0, 0.05, 0.0], [2.0, 0.05, 0.0]{', "x0"' if "plate" in mesh else ""}]
+frame = [0.0, 0.05, 0.0]
+count = {modes}
+{body}""" + "".join(f"""
+[[sensors]]
+name = "{name}"
+type = "displacement"
+body = "strip"
+at = [2.0, 0.05, 0.0]
+frame = "body"
+component = "{axis}"
+""" for name, axis in (("w_tip", "z"), ("u_tip", "x"))) + f"""
+[solver]
+step = 1e-3
+rho_inf = 0.8
+stiffening = {str(stiffening).lower()}
+[output]
+end_time = 7.0
+interval = 1e-2
+"""
+
+
+def spin_joint(body_j: str) -> str:
+    return (f'[[joints]]\nname = "spin"\ntype = "revolute"\nbody_i = "ground"\n'
+            f'body_j = "{body_j}"\nat = [0.0, 0.05, 0.0]\naxis = [0.0, 1.0, 0.0]\n'
+            f'motion = {{ type = "spinup", omega = 20.0, ramp_time = 5.0 }}\n')
+
+
+def spun_plate(nx: int, ny: int, modes: int, stiffening: bool = True) -> str:
+    """The strip as a plate of nx x ny shell elements, its edge nodes welded to a hub."""
+    mesh = (f'[bodies.strip]\ntype = "flexible"\n[bodies.strip.fe]\nmesh = "plate"\n'
+            f'material = "steel"\norigin = [0.0, 0.0, 0.0]\nsize = [2.0, 0.1]\n'
+            f'elements = [{nx}, {ny}]\nthickness = 0.01\n')
+    hub = ('[bodies.hub]\ntype = "rigid"\nmass = 1.0\ninertia = [1e-3, 1e-3, 1e-3]\n'
+           'position = [0.0, 0.05, 0.0]\n' + spin_joint("hub"))
+    welds = "".join(f'[[joints]]\nname = "clamp{k}"\ntype = "fixed"\nbody_i = "hub"\n'
+                    f'body_j = "strip"\nat = [0.0, {0.1 * k / ny}, 0.0]\n' for k in range(ny + 1))
+    return spun_strip(hub + welds, mesh, modes, stiffening)
+
+
+def test_a_plate_spun_about_its_clamped_edge_against_a_finer_plate_and_the_beam(tmp_path):
+    """Shells in motion: the strip spun up above its first flap frequency (13.2 rad/s)
+    bends out of its plane under the hub's acceleration (tip peak 0.096 m) and is held by
+    the membrane tension of the spin. Its tip at 20 x 2 shell elements (4 modes) and at
+    40 x 4 (8 modes) against the beam of 40 elements (8 modes), whose stiffening the spin-up
+    beams check against a geometrically exact cable: w within 4e-5 m and 2e-5 m, the
+    foreshortened u within 2e-6 and 1e-6 m (seen 2.5e-5 and 9.5e-6, 1.4e-6 and 3.8e-7 m);
+    the two plates within 4e-5 m of each other. Without stiffening the plate diverges."""
+    beam_mesh = ('[bodies.strip]\ntype = "flexible"\n[bodies.strip.fe]\nmesh = "beam"\n'
+                 'material = "steel"\nstart = [0.0, 0.05, 0.0]\nend = [2.0, 0.05, 0.0]\n'
+                 'elements = 40\nsection = { shape = "rectangle", height_y = 0.1, '
+                 'width_z = 0.01 }\nrotary_inertia = false\n')
+    runs = {}
+    for name, text in (("beam", spun_strip(spin_joint("strip"), beam_mesh, 8, True)),
+                       ("coarse", spun_plate(20, 2, 4)), ("fine", spun_plate(40, 4, 8))):
+        path = tmp_path / f"{name}.toml"
+        path.write_text(text)
+        r = simulate(load_scene(path))
+        runs[name] = np.array([r.values["w_tip"], r.values["u_tip"]])
+    assert 0.09 < runs["beam"][0].max() < 0.1 and runs["beam"][1].min() < -2e-3
+    off = {k: np.abs(runs[k] - runs["beam"]).max(axis=1) for k in ("coarse", "fine")}
+    assert off["coarse"][0] < 4e-5 and off["coarse"][1] < 2e-6
+    assert off["fine"][0] < 2e-5 and off["fine"][1] < 1e-6
+    assert np.abs(runs["coarse"] - runs["fine"]).max() < 4e-5
+    linear = tmp_path / "linear.toml"
+    linear.write_text(spun_plate(20, 2, 4, stiffening=False))
+    with pytest.warns(UserWarning, match="exceeds 10% of its size"):
+        try:
+            diverged = np.abs(simulate(load_scene(linear)).values["w_tip"]).max()
+        except FlexfmuError:
+            diverged = np.inf
+    assert diverged > 1.0
+
+
+ANCF_REFERENCE = Path(__file__).parent / "data" / "spinup_ancf.csv"
+
+
+@pytest.mark.parametrize("omega, bound_v, bound_u", [(6, 6.5e-4, 1.9e-5), (4, 2.4e-4, 5.5e-6)])
+def test_spin_up_beam_against_the_geometrically_exact_cable(tmp_path, omega, bound_v, bound_u):
+    """R6 and R4 (SCENES.md): the scene's one body with stiffening against Exudyn's
+    geometrically exact ANCF cable of 64 elements at 0.25 ms, every 20 ms
+    (tests/data/spinup_ancf.csv, written by ``python -m benchmarks.spinup --reference``;
+    its own error, from its convergence in elements and step, below 1e-6 m): v_tip within
+    1e-3 m and u_tip, foreshortening included, within 1e-4 m over the 20 s, and within
+    the bounds given here, 1.2 times what was seen (R6 5.4e-4 and 1.6e-5 m, R4 2.0e-4 and
+    4.3e-6 m). Without stiffening the same body diverges, as its first bending frequency,
+    3.80 rad/s, lies below the spin."""
+    from benchmarks.spinup import variant
+    reference = np.loadtxt(ANCF_REFERENCE, delimiter=",")
+    columns = {6: (1, 2), 4: (3, 4)}[omega]
     r = simulate(load_scene(SCENARIOS / f"spinup_{omega}.toml"))
-    tip = np.array([r.values["v_tip"], r.values["u_tip"]])
-    deviation = np.abs(tip - ref["exact"]).max(axis=1)
-    assert deviation[0] < 1e-3 and deviation[1] < 1e-4
+    every = np.searchsorted(r.t, reference[:, 0] - 1e-9)
+    assert np.allclose(r.t[every], reference[:, 0], atol=1e-9)
+    for sensor, column, bound in zip(("v_tip", "u_tip"), columns, (bound_v, bound_u)):
+        assert np.abs(r.values[sensor][every] - reference[:, column]).max() < bound, sensor
     linear = tmp_path / "linear.toml"
     linear.write_text(variant(omega, stiffening=False))
     with pytest.warns(UserWarning, match="exceeds 10% of its size"):

@@ -164,6 +164,13 @@ def lowest_modes(K, M, rigid, n_modes, max_frequency_hz, where: str):
         raise InputError("mode count must be a whole number >= 1", where=where,
                          field="count", value=n_modes)
     r = rigid.shape[1]
+    if n_modes is not None and n_modes > K.shape[0] - r:
+        raise InputError(f"more modes than the {K.shape[0] - r} elastic degrees of freedom "
+                         "there are to find them in (of the interior, where the body is held at "
+                         "an interface): refine the mesh or ask for fewer",
+                         where=where, field="count", value=n_modes)
+    if K.shape[0] - r == 0:
+        return np.zeros(0), np.zeros((K.shape[0], 0))
     scale = _stiffness_scale(K, M)
     cutoff = None if max_frequency_hz is None else (2 * np.pi * max_frequency_hz) ** 2
     want = n_modes if n_modes is not None else 10
