@@ -99,6 +99,8 @@ def cmd_run(args) -> int:
           f"residual {result.max_constraint_residual:.2g}")
     for label in result.removed_constraints:
         print(f"  redundant constraint removed: {label}")
+    if plant.stiffening:
+        print(f"  {plant.stiffening}")
     if args.plot or reference is not None:
         figures = plot_result(result, scene, args.out, reference, source.stem)
         for p in figures:

@@ -177,7 +177,8 @@ def write_documentation(folder: Path, scene, plant, spec: dict, ident: str, *,
     variables = [(v["name"], group, v.get("unit") or "-", v.get("start", ""), v["description"])
                  for group in ("inputs", "outputs", "parameters") for v in spec[group]]
     v = versions()
-    how = _listed("How this FMU runs the plant:", notes) + \
+    how = _listed("How this FMU runs the plant:",
+                  notes + ([plant.stiffening] if plant.stiffening else [])) + \
         _listed("Simplified exactly before integration:", plant.shortcuts)
     page = f"""<!DOCTYPE html>
 <html><head><meta charset="utf-8"><title>{e(ident)}: flexfmu plant</title>

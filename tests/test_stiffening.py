@@ -337,6 +337,62 @@ def test_spin_up_beam_against_the_geometrically_exact_cable(tmp_path, omega, bou
     assert diverged > 10.0
 
 
+AUTO = ("stiffening = true ", "stiffening = \"auto\" ")
+
+
+def test_auto_turns_stiffening_on_where_a_prescribed_spin_needs_it_and_says_so(tmp_path):
+    """``stiffening = "auto"`` (the default): R4's hub spins at up to 4 rad/s, which adds
+    the Southwell share 1.1933 Omega^2 / omega_1^2 (132 %) to its first mode's stiffness:
+    on, said with those figures, and the run is R4's with stiffening bit for bit. The same
+    beam spun to 0.5 rad/s (2 %), the pendulum scenes (torque-driven, no prescribed spin)
+    and the grounded structures: off, and said so."""
+    import re
+    from conftest import scenario_variant
+    auto = build_plant(load_scene(scenario_variant(tmp_path, "spinup_4.toml", AUTO)))
+    assert auto.scene.solver.stiffening is True and auto.system.stiffening
+    share = float(re.search(r"adds (\d+)% to the stiffness of mode 1 ", auto.stiffening)[1])
+    omega_1 = 2 * np.pi * auto.system.bodies[0].reduced.frequencies_hz[0]
+    assert "'hub' spins up to 4 rad/s" in auto.stiffening
+    assert share == pytest.approx(100 * southwell(1) * 16 / omega_1**2, abs=1.0)
+    explicit = simulate(load_scene(SCENARIOS / "spinup_4.toml"))
+    assert all(np.array_equal(simulate(auto.scene, plant=auto).values[k], v)
+               for k, v in explicit.values.items())
+    slow = build_plant(load_scene(scenario_variant(tmp_path, "spinup_4.toml", AUTO,
+                                                   ("omega = 4.0", "omega = 0.5"))))
+    assert slow.scene.solver.stiffening is False and "left out" in slow.stiffening
+    for name in ("pendulum_torque.toml", "beam_static.toml"):
+        plant = build_plant(load_scene(SCENARIOS / name))
+        assert plant.scene.solver.stiffening is False
+        assert plant.stiffening.startswith("stiffening left out: no prescribed spin")
+    with pytest.raises(InputError, match=r"solver\.stiffening = 'yes': must be true, false or"):
+        load_scene(scenario_variant(tmp_path, "spinup_4.toml", ("stiffening = true ",
+                                                                 "stiffening = \"yes\" ")))
+
+
+@pytest.mark.parametrize("kernel", ["native", "python"])
+def test_a_run_without_stiffening_says_when_its_spin_needs_it(kernel):
+    """P2 spun over the top without stiffening: once its spin adds 5 % to a mode's
+    stiffness (the out-of-plane bending, 3.3 Hz, at 5.5 rad/s; 47 % at the 17 rad/s it
+    reaches), the run warns, naming the body, the mode and the setting, at the same
+    instant in both paths. With stiffening, and in P2 as it is (a swing), no warning."""
+    import warnings
+    from dataclasses import replace
+    from flexfmu.sim.watch import StiffeningWarning
+    base = load_scene(SCENARIOS / "pendulum_torque.toml")
+    spun = replace(base, loads=tuple(replace(load, signal=replace(load.signal, offset=1100.0))
+                                     for load in base.loads))
+    solver = replace(spun.solver, kernel=kernel)
+    with pytest.warns(StiffeningWarning, match=r"body 'pendulum' at t = 2\.564 s: its spin of "
+                      r"5\.5\d rad/s adds 5% to the stiffness of its mode 1 \(3\.29 Hz\)"
+                      r".*set \[solver\] stiffening = true"):
+        simulate(replace(spun, solver=solver))
+    for scene in (replace(spun, solver=replace(solver, stiffening=True)),
+                  replace(base, solver=solver)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", StiffeningWarning)
+            simulate(scene)
+
+
 def test_a_lumped_mass_foreshortening_carries_exactly_its_centrifugal_stiffening():
     """With stiffening, a lumped mass moves with its node's foreshortening: the inertia it
     adds, second order in q, gives through dT/dq = omega^T dJ/dq omega / 2 the same modal

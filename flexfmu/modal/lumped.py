@@ -10,9 +10,9 @@ same span: V solves the reduced eigenproblem diag(omega^2) V = (I + P) V Lambda,
 modal quantity is written in the coordinates q = V q'. The span, and with it the kinematics,
 is unchanged.
 
-With stiffening, the mass moves with the node's foreshortening (second order in q, in its
-inertia) and its d'Alembert force joins the body's load cases at the node (see
-:mod:`.stiffening`). Against the same rigid body held by a weld constraint, the one difference is that the
+Its d'Alembert force joins the body's load cases at the node (see :mod:`.stiffening`), and
+with stiffening the mass moves with the node's foreshortening (second order in q, in its
+inertia). Against the same rigid body held by a weld constraint, the one difference is that the
 lumped inertia J_p keeps its body-axes orientation instead of turning with the node's
 elastic rotation: a term of order |Psi_k q| |J_p| in the energy.
 """
@@ -68,8 +68,9 @@ def change_modal_basis(inv: Invariants, V: np.ndarray) -> Invariants:
 def lump_point_mass(body: ReducedBody, node: int, mass: float, inertia: np.ndarray, *,
                     stiffening: bool = False) -> ReducedBody:
     """``body`` with a point mass [kg] and inertia (3, 3) [kg m^2, body axes] on node index
-    ``node``, in re-orthonormalised modal coordinates. With ``stiffening`` (and terms at the
-    node) the mass moves with the node's foreshortening and stresses the body."""
+    ``node``, in re-orthonormalised modal coordinates. Where the body has stiffening terms at
+    the node the mass adds its load cases to them; with ``stiffening`` it also moves with
+    the node's foreshortening."""
     inertia = np.asarray(inertia, float)
     phi, psi = body.modes_t[node], body.modes_r[node]           # (3, m)
     modal_mass = np.eye(body.n_modes) + mass * phi.T @ phi + psi.T @ inertia @ psi
@@ -82,10 +83,11 @@ def lump_point_mass(body: ReducedBody, node: int, mass: float, inertia: np.ndarr
         warnings.warn(f"{body.name}: the {mass:g} kg lumped at node {body.node_ids[node]} "
                       "adds no geometric stiffening: only interface nodes carry it",
                       stacklevel=2)
+    if H is not None:           # the mass stresses the body (what the stiffening reads)
+        terms = terms.with_point_mass(H, body.coords[node], mass)
     if stiffening and H is not None:
         point = dataclasses.replace(point, inertia_qq=point.inertia_qq
                                     + foreshortening_inertia(body.coords[node], mass, H))
-        terms = terms.with_point_mass(H, body.coords[node], mass)
     inv = add_invariants(body.invariants, point)
     stiffening_terms = terms.in_basis(V) if terms is not None else None
     digest = hashlib.sha256(f"{body.source_hash} lumped {node} {mass!r} ".encode()

@@ -68,7 +68,8 @@ class SolverSpec:
     (``auto``: where that is cheaper, ``joint``: all that can, ``absolute``: none);
     ``kernel``: what steps generalized-alpha (``native``: the compiled kernel, ``python``: the
     reference path, ``auto``: the kernel where it covers the scene); ``stiffening``: the
-    flexible bodies' first-order geometric stiffening (:mod:`flexfmu.modal.stiffening`)."""
+    flexible bodies' first-order geometric stiffening (:mod:`flexfmu.modal.stiffening`;
+    ``auto``: where the scene's prescribed spins need it, :mod:`flexfmu.sim.stiffening_need`)."""
     method: str = "auto"
     step: float = 1e-3
     rho_inf: float = 0.8
@@ -82,7 +83,7 @@ class SolverSpec:
     shortcuts: bool = True
     coordinates: str = "auto"
     kernel: str = "auto"                   # native, python, or auto: native where it covers
-    stiffening: bool = False
+    stiffening: bool | str = "auto"       # true, false, or auto
 
 
 @dataclass(frozen=True)
@@ -202,6 +203,13 @@ def read_sensor(t: Table) -> SensorSpec:
     return spec
 
 
+def _stiffening(t: Table) -> bool | str:
+    v = t.raw("stiffening", "auto")
+    if isinstance(v, bool) or v == "auto":
+        return v
+    raise t.error("stiffening", 'must be true, false or "auto"', v)
+
+
 def read_solver(t: Table | None) -> SolverSpec:
     if t is None:
         return SolverSpec()
@@ -216,7 +224,7 @@ def read_solver(t: Table | None) -> SolverSpec:
                       t.boolean("reuse_jacobian", False), t.boolean("shortcuts", True),
                       t.string("coordinates", "auto", choices=("auto", "joint", "absolute")),
                       t.string("kernel", "auto", choices=("auto", "native", "python")),
-                      t.boolean("stiffening", False))
+                      _stiffening(t))
     if spec.rho_inf > 1:
         raise t.error("rho_inf", "must lie in [0, 1]", spec.rho_inf)
     t.done()

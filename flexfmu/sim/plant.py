@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -26,6 +26,7 @@ from ..scene import FlexibleBody, Scene
 from ..scene.dynamics import COMPONENTS, GROUND, Attachment
 from .compile import choose_tree, find_lumps
 from .kernel import choose_kernel
+from .stiffening_need import choose_stiffening
 
 
 class MarkerStates:
@@ -92,6 +93,7 @@ class Plant:
     kernel: object = None              # the NativePlant that steps it, or None: Python
     engine: str = ""                   # which steps it (native kernel or Python), and why
     lumps: tuple = ()                  # compile.Lump: rigid bodies carried by a flexible one
+    stiffening: str = ""               # whether geometric stiffening is on, and why
 
     def __post_init__(self):
         if self.integrated is None:
@@ -126,11 +128,8 @@ class _Builder:
             self.reduced[spec.name] = body
         self.scene_bodies = dict(self.reduced)
         self.lumps = find_lumps(scene, self.reduced) if scene.solver.shortcuts else []
-        for lump in self.lumps:
-            rigid = scene.bodies[lump.rigid]
-            self.reduced[lump.flexible] = lump_point_mass(
-                self.reduced[lump.flexible], lump.node, rigid.mass, rigid.inertia,
-                stiffening=scene.solver.stiffening)
+        self.stiffening, self.stiffening_note = choose_stiffening(scene, self._lumped(False))
+        self.reduced = self._lumped(self.stiffening)
         self.host = {lump.rigid: lump.flexible for lump in self.lumps}
         self.names = [name for name in scene.bodies if name not in self.host]
         self.bodies, self.positions = [], []
@@ -144,6 +143,16 @@ class _Builder:
                 self.bodies.append(BodyModel.rigid(name, spec.mass, spec.inertia))
                 self.positions.append(np.asarray(spec.position, float))
         self.markers: list[Marker] = []
+
+    def _lumped(self, stiffening: bool) -> dict:
+        """name -> ReducedBody of the flexible bodies, the rigid bodies lumped into them."""
+        bodies = dict(self.scene_bodies)
+        for lump in self.lumps:
+            rigid = self.scene.bodies[lump.rigid]
+            bodies[lump.flexible] = lump_point_mass(bodies[lump.flexible], lump.node,
+                                                    rigid.mass, rigid.inertia,
+                                                    stiffening=stiffening)
+        return bodies
 
     def index(self, name: str) -> int:
         """Index in the system of scene body ``name``."""
@@ -206,6 +215,7 @@ def build_plant(scene: Scene, *, cache_dir=None, reduced: dict | None = None) ->
 
     ``reduced``: name -> ReducedBody for a scene read with ``with_fe=False``."""
     bld = _Builder(scene, cache_dir, reduced or {})
+    scene = replace(scene, solver=replace(scene.solver, stiffening=bld.stiffening))
     joints, joint_markers = [], {}
     removed_joints = {lump.joint for lump in bld.lumps}
     for spec in (j for j in scene.joints if j.name not in removed_joints):
@@ -262,7 +272,8 @@ def build_plant(scene: Scene, *, cache_dir=None, reduced: dict | None = None) ->
     shortcuts += [f"joint {joint.name!r} ({joint.kind.value}) in joint coordinates: "
                   f"{len(joint.equations)} constraint equations gone" for joint, _, _ in tree]
     plant = Plant(scene, system, q0, w0, sensors, dict(scene.inputs), removed,
-                  tuple(shortcuts), bld.scene_bodies, integrated, plans, lumps=tuple(bld.lumps))
+                  tuple(shortcuts), bld.scene_bodies, integrated, plans, lumps=tuple(bld.lumps),
+                  stiffening=bld.stiffening_note)
     plant.kernel, plant.engine = choose_kernel(plant)
     return plant
 
