@@ -101,6 +101,7 @@ def test_model_description(fmu):
         names = z.namelist()
         xml = ElementTree.fromstring(z.read("modelDescription.xml"))
     assert "lumped into" in page and "native kernel" in page
+    assert "stiffening left out: no prescribed spin" in page       # and why
     assert "motor_torque" in page and "fmi2Discard" in page and "sources/" in page
     # what else the scenario hands over: the linear model and the body as SID
     assert "flexfmu linearize pendulum_free.toml --at static" in page and "ss(A, B, C, D)" in page
