@@ -9,8 +9,10 @@ runs in a pre-step function every 1 ms (zero-order hold), as in flexfmu, whose p
 built once and not timed (the reduction is a pre-processing step, like an FMU's). Each
 tool's error is measured against its own converged run (a finer step and a richer model:
 Exudyn with 32 elements, flexfmu with 14 Craig-Bampton modes), because the two models
-differ at the 1e-5 m level (rotary inertia, ANCF's geometrically exact strain against
-linear FFRF); that difference is reported too. Each tool runs a coarser model as well
+differ (by 1e-3 m on P1's free swing, 1e-5 m on P3: the section's and the tip's rotary
+inertia, which the cable lacks, and ANCF's geometrically exact strain against linear
+FFRF); that difference is reported, and again with those inertias left out of flexfmu's
+model. Each tool runs a coarser model as well
 (Exudyn 8 and 16 elements; flexfmu the scene's 10 modes and 3 fixed-interface modes of the
 root interface alone), and the cheapest run within the target is compared, where its model
 stays within it at every finer step it was run at (an error a coarse step happens to cancel
@@ -35,7 +37,7 @@ from flexfmu.scene import load_scene
 from flexfmu.sim.plant import build_plant
 from flexfmu.sim.run import simulate
 
-from .models import MODELS, REFERENCE_MODEL, scenario_with_modes
+from .models import MODELS, REFERENCE_MODEL, scenario_with_modes, without_rotary_inertia
 
 ROOT = Path(__file__).resolve().parents[1]
 E, RHO, AREA, IZ, L, TIP = 207e9, 7700.0, 0.1 * 0.01, 0.01 * 0.1 ** 3 / 12, 2.0, 50.0
@@ -150,8 +152,14 @@ def main(argv=None):
         reference = load_scene(scenario_with_modes(file, REFERENCE_MODEL, folder))
         ref_flex = flexfmu_pendulum(reference, build_plant(reference), 1.25e-4, end)
         ref_exu = exudyn_pendulum(32, 2.5e-5, end, pid)
+        bare = folder / f"bare_{file}"
+        bare.write_text(without_rotary_inertia(Path(reference.file).read_text()))
+        bare_scene = load_scene(bare)
+        bare_flex = flexfmu_pendulum(bare_scene, build_plant(bare_scene), 1.25e-4, end)
         notes.append(f"{case}: converged flexfmu and Exudyn models differ by "
-                     f"{deviation(ref_flex, ref_exu):.3g} m")
+                     f"{deviation(ref_flex, ref_exu):.3g} m; by "
+                     f"{deviation(bare_flex, ref_exu):.3g} m with the rotary inertias the "
+                     "cable lacks left out of flexfmu's")
         for name, model in MODELS.items():
             scene = load_scene(scenario_with_modes(file, model, folder))
             kernels = ("native", "python") if model is None else ("native",)

@@ -1,7 +1,8 @@
 """flexfmu's models of scene P for the benchmarks: the scene's own (root and tip interfaces,
 4 fixed-interface modes: 10 modes), a coarser one (the root interface alone, 3
 fixed-interface modes) and the converged reference (root and tip interfaces, 8
-fixed-interface modes: 14 modes)."""
+fixed-interface modes: 14 modes); and scene P's text without the rotary inertias a
+planar cable model lacks."""
 
 from __future__ import annotations
 
@@ -29,3 +30,13 @@ def scenario_with_modes(file: str, model, folder: Path) -> Path:
     path = Path(folder) / file
     path.write_text(text)
     return path
+
+
+def without_rotary_inertia(text: str) -> str:
+    """Scene P's text without the section's rotary inertia and the tip's own inertia,
+    which Exudyn's ANCF cable (Euler-Bernoulli, a point mass at the tip) does not have."""
+    for old, new in (("rotary_inertia = true", "rotary_inertia = false"),
+                     ("inertia = [0.05, 0.05, 0.05]", "inertia = [1e-9, 1e-9, 1e-9]")):
+        assert old in text, old
+        text = text.replace(old, new)
+    return text

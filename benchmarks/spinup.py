@@ -163,15 +163,11 @@ def pendulum_gaps(folder: Path) -> dict:
     against 16 elements at 0.25 ms."""
     from benchmarks.exudyn_peer import exudyn_pendulum
     from benchmarks.frames import segmented
+    from benchmarks.models import without_rotary_inertia
 
     def spin(text, on):
         text = text.replace("offset = 1000.0", "offset = 1100.0")
         return text.replace("rho_inf = 0.8", f"rho_inf = 0.8\nstiffening = {str(on).lower()}")
-
-    def bare(text):
-        """Without the section's rotary inertia and the tip's own inertia."""
-        text = text.replace("rotary_inertia = true", "rotary_inertia = false")
-        return text.replace("inertia = [0.05, 0.05, 0.05]", "inertia = [1e-9, 1e-9, 1e-9]")
 
     def gap(run, ref):
         d = np.hypot(run[1] - np.interp(run[0], ref[0], ref[1]),
@@ -191,7 +187,7 @@ def pendulum_gaps(folder: Path) -> dict:
         gaps[f"{name}, against the chain"] = gap(tip(run_text(spin(base, on), folder, "p2")[0]),
                                                 chain)
         gaps[f"{name}, against the cable"] = gap(
-            tip(run_text(bare(spin(base, on)), folder, "p2_bare")[0]), cable)
+            tip(run_text(without_rotary_inertia(spin(base, on)), folder, "p2_bare")[0]), cable)
     return gaps
 
 

@@ -340,17 +340,21 @@ def test_spin_up_beam_against_the_geometrically_exact_cable(tmp_path, omega, bou
 AUTO = ("stiffening = true ", "stiffening = \"auto\" ")
 
 
-def test_auto_turns_stiffening_on_where_a_prescribed_spin_needs_it_and_says_so(tmp_path):
+def test_auto_turns_stiffening_on_where_the_scene_needs_it_and_says_so(tmp_path):
     """``stiffening = "auto"`` (the default): R4's hub spins at up to 4 rad/s, which adds
     the Southwell share 1.1933 Omega^2 / omega_1^2 (132 %) to its first mode's stiffness:
-    on, said with those figures, and the run is R4's with stiffening bit for bit. The same
-    beam spun to 0.5 rad/s (2 %), the pendulum scenes (torque-driven, no prescribed spin)
-    and the grounded structures: off, and said so."""
+    on, said with those figures, and the run is R4's with stiffening bit for bit. A tip
+    tension of 20 kN on the clamped steel beam, and gravity of 10 g along it: on, with
+    their shares of the first mode's stiffness from beam theory (seen 1744 % against
+    1743.6 %, 45 % against 44.5 %). The same spin-up beam spun to 0.5 rad/s (2 %), the
+    pendulum scenes (torque-driven, no prescribed spin) and the grounded structures: off,
+    and said so."""
     import re
     from conftest import scenario_variant
     auto = build_plant(load_scene(scenario_variant(tmp_path, "spinup_4.toml", AUTO)))
     assert auto.scene.solver.stiffening is True and auto.system.stiffening
-    share = float(re.search(r"adds (\d+)% to the stiffness of mode 1 ", auto.stiffening)[1])
+    share = float(re.search(r"of mode 1 \(0\.604 Hz\) of body 'beam' by (\d+)%",
+                            auto.stiffening)[1])
     omega_1 = 2 * np.pi * auto.system.bodies[0].reduced.frequencies_hz[0]
     assert "'hub' spins up to 4 rad/s" in auto.stiffening
     assert share == pytest.approx(100 * southwell(1) * 16 / omega_1**2, abs=1.0)
@@ -363,7 +367,24 @@ def test_auto_turns_stiffening_on_where_a_prescribed_spin_needs_it_and_says_so(t
     for name in ("pendulum_torque.toml", "beam_static.toml"):
         plant = build_plant(load_scene(SCENARIOS / name))
         assert plant.scene.solver.stiffening is False
-        assert plant.stiffening.startswith("stiffening left out: no prescribed spin")
+        assert plant.stiffening.startswith("stiffening left out: no prescribed spin, gravity")
+    # a load at an interface node, and gravity along the clamped beam: T L^2 / EI and
+    # rho A g L^3 / EI times int phi'^2 and int (1 - x) phi'^2 over int phi''^2 (mode 1)
+    EI = STEEL.youngs_modulus * SECTION_HEIGHT * SECTION_WIDTH**3 / 12      # its soft plane
+    beta4 = 1.8751040687119611**4
+    for what, text, expected in (
+            ("load 'tension' of up to 2e+04 N", TIP_LOADS.replace("BODY", "beam"),
+             20e3 * L**2 / EI * shape_integral(1, lambda x: 1.0) / beta4),
+            ("gravity 98.1 m/s^2", "",
+             7.7 * 98.1 * L**3 / EI * shape_integral(1, lambda x: 1.0 - x) / beta4)):
+        path = tmp_path / "column.toml"
+        path.write_text(BEAM_COLUMN.replace("PULLER", text).replace("STIFFENING", '"auto"')
+                        .replace('name = "beam_column"', 'name = "beam_column"\n'
+                                 f'gravity = [{98.1 if not text else 0.0}, 0.0, 0.0]'))
+        plant = build_plant(load_scene(path))
+        share = re.search(rf"stiffening on: {re.escape(what)}, which changes the stiffness of mode 1 "
+                          r"\(.* Hz\) of body 'beam' by (\d+)%", plant.stiffening)
+        assert share and float(share[1]) == pytest.approx(100 * expected, rel=1e-2, abs=1.0), what
     with pytest.raises(InputError, match=r"solver\.stiffening = 'yes': must be true, false or"):
         load_scene(scenario_variant(tmp_path, "spinup_4.toml", ("stiffening = true ",
                                                                  "stiffening = \"yes\" ")))

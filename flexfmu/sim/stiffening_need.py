@@ -2,17 +2,22 @@
 
 A body spinning at omega feels the centrifugal tension of its own mass and of the masses
 lumped into it; on mode k it adds (sum_c s_c G_c)_kk to the modal stiffness omega_k^2
-(s_c = omega_i omega_j, the centrifugal cases of :mod:`flexfmu.modal.stiffening`). Where
-that is NEED of omega_k^2 or more, linear FFRF misses a visible part of the body's
+(s_c = omega_i omega_j, the centrifugal cases of :mod:`flexfmu.modal.stiffening`); gravity
+and forces at interface nodes add theirs through the acceleration and unit-force cases.
+Where that is NEED of omega_k^2 or more, linear FFRF misses a visible part of the body's
 stiffness (R4, spun at 4 rad/s, more than doubles its first mode's). ``"auto"`` (the
-default) turns stiffening on where the scene's prescribed spins reach that; the run warns
-(:class:`flexfmu.sim.watch.DeformationWatch`) where a spin it could not foresee does."""
+default) turns stiffening on where the scene's prescribed spins, its gravity or its
+applied forces (their largest value over the run, in the bodies' axes at t = 0) reach
+that; the run warns (:class:`flexfmu.sim.watch.DeformationWatch`) where a spin it could
+not foresee does.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
 from ..mbs.joints import JointKind
+from ..mbs.signals import Input
 from ..modal.reduced_body import ReducedBody
 from ..modal.stiffening import CASES, PAIRS
 
@@ -21,13 +26,18 @@ SPIN_CASES = slice(CASES.index("omega_xx"), CASES.index("omega_xx") + len(PAIRS)
 SAMPLES = 2001                  # instants of a prescribed motion searched for its top rate
 
 
+def _diagonals(cases: np.ndarray, stiffness: np.ndarray) -> np.ndarray:
+    """(c, m): the diagonals of stacked (c, m, m) cases over omega_k^2."""
+    return np.diagonal(cases, axis1=1, axis2=2) / stiffness
+
+
 def spin_diagonals(body: ReducedBody) -> np.ndarray | None:
     """(6, m): the diagonals of the centrifugal cases over omega_k^2, or None where the
     body has no stiffening terms (or no elastic stiffness to compare with)."""
     st = body.stiffening
     if st is None or not body.n_modes or not np.all(body.stiffness > 0):
         return None
-    return np.diagonal(st.inertial[SPIN_CASES], axis1=1, axis2=2) / body.stiffness
+    return _diagonals(st.inertial[SPIN_CASES], body.stiffness)
 
 
 def spin_stiffening(diagonals: np.ndarray, omega: np.ndarray) -> np.ndarray:
@@ -44,37 +54,66 @@ def _top_rate(signal, end_time: float) -> float:
     return max(abs(float(signal.rate(t))) for t in times)
 
 
+def _top_value(signal, end_time: float) -> float | None:
+    """The largest |value| of a load's signal over [0, end_time]; None for an input,
+    which the scene does not know."""
+    if isinstance(signal, Input):
+        return None
+    return max(abs(float(signal(t, {}))) for t in np.linspace(0.0, end_time, SAMPLES))
+
+
+def _stresses(scene, name: str, body: ReducedBody):
+    """(what, stiffness share (m,)) of what the scene foresees on a floating or grounded
+    body: each prescribed revolute spin at its top rate, gravity, and each force applied
+    at an interface node at its top value."""
+    st, end = body.stiffening, scene.output.end_time
+    if not body.supported:
+        for j in scene.joints:
+            if j.motion is not None and j.kind is JointKind.REVOLUTE:
+                rate = _top_rate(j.motion, end)
+                axis = np.asarray(j.axis, float) / np.linalg.norm(j.axis)
+                yield (f"joint {j.name!r} spins up to {rate:.3g} rad/s",
+                       spin_stiffening(_diagonals(st.inertial[SPIN_CASES], body.stiffness),
+                                       rate * axis))
+    g = np.asarray(scene.gravity, float)
+    if g.any():
+        yield (f"gravity {np.linalg.norm(g):.3g} m/s^2",
+               np.abs(-g @ _diagonals(st.inertial[:3], body.stiffness)))
+    for load in scene.loads:
+        if load.kind != "force" or load.where is None or load.where.body != name:
+            continue
+        node = int(np.argmin(np.linalg.norm(body.coords - np.asarray(load.where.at), axis=1)))
+        H, value = st.node_terms(node), _top_value(load.signal, end)
+        if H is not None and value:
+            force = value * np.asarray(load.direction, float) / np.linalg.norm(load.direction)
+            yield (f"load {load.name!r} of up to {value:.3g} N",
+                   np.abs(force @ _diagonals(H, body.stiffness)))
+
+
 def choose_stiffening(scene, bodies: dict) -> tuple[bool, str]:
     """Whether the plant carries stiffening, and why in words. ``bodies``: name ->
-    ReducedBody of the flexible bodies (masses lumped in). With ``"auto"``: on where a
-    prescribed revolute joint's top rate about its axis (in each body's axes at t = 0)
-    stiffens a mode of a body by NEED or more, as long as every flexible body has the terms;
-    off otherwise, and said so."""
+    ReducedBody of the flexible bodies (masses lumped in). With ``"auto"``: on where what
+    the scene foresees (:func:`_stresses`) changes a mode's stiffness by NEED or more, as
+    long as every flexible body has the terms; off otherwise, and said so."""
     setting = scene.solver.stiffening
     if setting != "auto":
         return setting, "stiffening on, as the scene asks" if setting else ""
-    spins = [(j.name, _top_rate(j.motion, scene.output.end_time),
-              np.asarray(j.axis, float) / np.linalg.norm(j.axis))
-             for j in scene.joints if j.motion is not None and j.kind is JointKind.REVOLUTE]
-    worst = (0.0, "", "", 0, 0.0)
+    worst = (0.0, "", "", 0)
     for name, body in bodies.items():
-        diagonals = None if body.supported else spin_diagonals(body)
-        if diagonals is None:
+        if body.stiffening is None or not body.n_modes or not np.all(body.stiffness > 0):
             continue
-        for joint, rate, axis in spins:
-            ratio = spin_stiffening(diagonals, rate * axis)
-            k = int(np.argmax(ratio))
-            if ratio[k] > worst[0]:
-                worst = (float(ratio[k]), name, joint, k, rate)
-    ratio, body, joint, k, rate = worst
-    if ratio < NEED:
-        return False, ("stiffening left out: no prescribed spin stiffens a flexible body's "
-                       f"modes by {NEED:.0%} (the run warns where its motion does)")
-    lacking = [name for name, b in bodies.items() if b.n_modes and b.stiffening is None]
+        for what, share in _stresses(scene, name, body):
+            k = int(np.argmax(share))
+            if share[k] > worst[0]:
+                worst = (float(share[k]), what, name, k)
+    share, what, name, k = worst
+    if share < NEED:
+        return False, ("stiffening left out: no prescribed spin, gravity or applied force "
+                       f"changes a flexible body's modes by {NEED:.0%} (the run warns where "
+                       "its spin does)")
+    lacking = [n for n, b in bodies.items() if b.n_modes and b.stiffening is None]
     if lacking:
-        return False, (f"stiffening left out, although joint {joint!r} spins up to "
-                       f"{rate:.3g} rad/s: body {lacking[0]!r} has no stiffening terms "
-                       "(only built-in beam and shell elements carry them)")
-    return True, (f"stiffening on: joint {joint!r} spins up to {rate:.3g} rad/s, which adds "
-                  f"{ratio:.0%} to the stiffness of mode {k + 1} "
-                  f"({bodies[body].frequencies_hz[k]:.3g} Hz) of body {body!r}")
+        return False, (f"stiffening left out, although {what}: body {lacking[0]!r} has no "
+                       "stiffening terms (only built-in beam and shell elements carry them)")
+    return True, (f"stiffening on: {what}, which changes the stiffness of mode {k + 1} "
+                  f"({bodies[name].frequencies_hz[k]:.3g} Hz) of body {name!r} by {share:.0%}")
