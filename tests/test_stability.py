@@ -62,6 +62,27 @@ def test_extreme_torque_stops_with_a_clear_error_not_nan(tmp_path):
     assert all(np.all(np.isfinite(v)) for v in partial.values.values())
 
 
+@pytest.mark.parametrize("kernel", ["native", "python"])
+def test_a_fixed_step_too_long_for_a_stiff_chain_fails_with_what_to_try(tmp_path, kernel):
+    """P2's beam as eight welded segments of two elements each, ten times lighter: a
+    1 ms step is too long for their stiffest motion, and Newton is thrown off in the first
+    step. The error says so, with the step and what may pass; error-controlled steps
+    ([solver] tolerance) do pass, to the same tip as 0.1 ms steps (seen 1.4e-7 m)."""
+    from benchmarks.frames import segmented
+    path = tmp_path / "light_chain.toml"
+    path.write_text(segmented(8, attached=False).replace("density = 7700.0", "density = 770.0")
+                    .replace("end_time = 5.0", "end_time = 0.2"))
+    scene = load_scene(path)
+    scene = replace(scene, solver=replace(scene.solver, kernel=kernel))
+    with pytest.raises(SimulationFailed, match=r"t = 0\.001 s: .*; with fixed steps of 0\.001 s: "
+                       r"a shorter \[solver\] step, or error-controlled steps "
+                       r"\(\[solver\] tolerance\), may pass"):
+        simulate(scene)
+    controlled = simulate(replace(scene, solver=replace(scene.solver, tolerance=1e-4)))
+    short = simulate(replace(scene, solver=replace(scene.solver, step=1e-4)))
+    assert np.abs(controlled.values["tip_y"] - short.values["tip_y"]).max() < 1e-6
+
+
 def test_a_large_elastic_twist_is_reported_though_nothing_deflects(tmp_path):
     """B with a 2 kN m torque about the beam axis at midspan: the section twists by about
     T L / (4 G J) = 0.4 rad with no deflection at all; the rotation check reports it."""

@@ -242,7 +242,7 @@ class GeneralizedAlpha:
             if not np.isfinite(res.sum() + phi.sum()):     # a NaN or inf anywhere
                 raise SolverError(f"t = {t1:.6g} s: non-finite residual in Newton iteration {it}")
             if self._lu is None or self._lu[1] != h:
-                self._factorize(M, J, h, bprime, sys_.convective_damping(q, w))
+                self._factorize(M, J, h, bprime, t1, sys_.convective_damping(q, w))
             delta = self._lu[0](-np.concatenate([res / bprime, phi]))
             self.n_iterations += 1
             dq = dq + delta[:n] / h
@@ -272,7 +272,7 @@ class GeneralizedAlpha:
         return IntegratorState(t1, sys_.retract(s.q, h * dq), w, w_dot, acc, lam, s.inputs,
                                rate, age, self._evaluated[0]), err
 
-    def _factorize(self, M, J, h, bprime, convective=None):
+    def _factorize(self, M, J, h, bprime, t, convective=None):
         gprime = self.gamma / (h * self.beta)
         n, nc = self.system.n, J.shape[0]
         damping = self._damping if convective is None else self._damping + convective
@@ -289,7 +289,7 @@ class GeneralizedAlpha:
             lu, piv, info = lapack.dgetrf(K, overwrite_a=True)
             solve = None if info else (lambda b: lapack.dgetrs(lu, piv, b)[0])
         if solve is None:
-            raise SolverError(f"singular iteration matrix at h = {h:.3g} s (redundant or "
-                              "inconsistent constraints)")
+            raise SolverError(f"t = {t:.6g} s: singular iteration matrix at h = {h:.3g} s "
+                              "(redundant or inconsistent constraints)")
         self._lu = (solve, h)
         self.n_factorizations += 1

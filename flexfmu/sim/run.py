@@ -161,7 +161,7 @@ def _run_python(scene: Scene, plant: Plant, times, control, record, bar, motion)
                              s.q.copy() if motion else None))
                 bar.update(float(t) - bar.n)
     except SolverError as exc:
-        raise SimulationFailed(f"{scene.file}: {exc}", result()) from None
+        raise SimulationFailed(_failed(scene, plant, str(exc)), result()) from None
     except KeyboardInterrupt:
         raise SimulationInterrupted(f"{scene.file}: interrupted at t = {t:.6g} s",
                                     result()) from None
@@ -209,8 +209,18 @@ def _run_native(scene: Scene, plant: Plant, times, control, record, bar, motion)
         raise SimulationInterrupted(f"{scene.file}: interrupted at t = {instance.t:.6g} s",
                                     result)
     if failure:
-        raise SimulationFailed(f"{scene.file}: {failure}", result)
+        raise SimulationFailed(_failed(scene, plant, failure), result)
     return result
+
+
+def _failed(scene: Scene, plant: Plant, message: str) -> str:
+    """A failed run's message, with what to try where fixed generalized-alpha steps failed
+    (a step too long for the model's stiffest motion can throw Newton off)."""
+    s = scene.solver
+    if s.tolerance is None and choose_method(s.method, plant.system) == "generalized_alpha":
+        message += (f"; with fixed steps of {s.step:g} s: a shorter [solver] step, or "
+                    "error-controlled steps ([solver] tolerance), may pass")
+    return f"{scene.file}: {message}"
 
 
 def _on_grid(t: np.ndarray, interval: float) -> np.ndarray:

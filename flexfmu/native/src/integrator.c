@@ -138,7 +138,7 @@ static fx_status input_jump(fx_instance *in)
  * [[M + E, Phi_q^T], [Phi_q, 0]], E = gamma'/beta' D + K/beta', factored by bodies from the
  * factors of [[M, Phi_q^T], [Phi_q, 0]] (kept in index1 for the next input jump). */
 static fx_status factorize(fx_instance *in, const double *M, const double *J, double h,
-                           double bprime)
+                           double bprime, double t)
 {
     const fx_plant *p = in->plant;
     int n = p->n;
@@ -155,9 +155,9 @@ static fx_status factorize(fx_instance *in, const double *M, const double *J, do
     in->factors_valid = 0;
     if (fx_saddle_factor(&in->index1, M, J) || fx_saddle_shift(&in->iteration, &in->index1, in->E))
         return fx_fail(in, FX_ERROR_SOLVER,
-                       "singular iteration matrix at h = %.3g s (redundant "
+                       "t = %.6g s: singular iteration matrix at h = %.3g s (redundant "
                        "or inconsistent constraints)",
-                       h);
+                       t, h);
     in->index1_at_eval = 1;
     in->factors_valid = 1;
     in->factors_h = h;
@@ -235,7 +235,7 @@ static fx_status attempt(fx_instance *in, double h, double *err)
                            "t = %.6g s: non-finite residual in Newton iteration %d", t1, it);
         }
         if (!in->factors_valid || in->factors_h != h) {
-            fx_status st = factorize(in, M, J, h, bprime);
+            fx_status st = factorize(in, M, J, h, bprime, t1);
             if (st) return st;
         }
         for (int i = 0; i < n; ++i) rhs[i] = -(in->res[i] / bprime);
