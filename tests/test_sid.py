@@ -17,7 +17,7 @@ from flexfmu.modal.cache import default_cache_dir
 from flexfmu.modal.reduced_body import Reduction, reduce
 from flexfmu.modal.sid import SIDWarning, body_to_sid, parse_sid, read_sid, sid_to_body
 from flexfmu.scene import load_scene
-from flexfmu.sim.plant import reduce_body
+from flexfmu.sim.plant import build_plant, reduce_body
 from flexfmu.sim.run import simulate
 from conftest import SCENARIOS
 
@@ -81,6 +81,27 @@ def test_a_scene_built_from_the_exported_sid_runs_p1_like_the_original(tmp_path,
     assert a.t.size == b.t.size and a.t.size > 400
     for name in ("tip_x", "tip_y"):
         assert np.abs(a.values[name] - b.values[name]).max() <= 1e-12
+
+
+def test_a_spin_up_beam_read_from_its_sid_carries_its_stiffening(tmp_path):
+    """A body read from a SID file (as one reduced elsewhere, an ANSYS body through a SID
+    writer among them) carries the first-order terms it holds: R4's beam exported and read
+    back, with stiffening left to "auto", turns it on for the hub's spin and runs R4's
+    20 s like the scene's own body (v_tip and u_tip within 1e-9 of their peaks)."""
+    sid = tmp_path / "beam.sid"
+    assert main(["export-sid", str(SCENARIOS / "spinup_4.toml"), "beam", "-o", str(sid)]) == 0
+    text = (SCENARIOS / "spinup_4.toml").read_text()
+    text = (text[:text.index("[bodies.beam.fe]")] + text[text.index("[[joints]]"):])
+    text = text.replace('[bodies.beam]\ntype = "flexible"\n',
+                        f'[bodies.beam]\ntype = "flexible"\nsid = "{sid.name}"\n')
+    path = tmp_path / "from_sid.toml"
+    path.write_text(text.replace("stiffening = true ", 'stiffening = "auto" '))
+    plant = build_plant(load_scene(path))
+    assert plant.stiffening.startswith("stiffening on: joint 'hub' spins up to 4 rad/s")
+    a, b = simulate(load_scene(SCENARIOS / "spinup_4.toml")), simulate(load_scene(path))
+    for name in ("v_tip", "u_tip"):
+        peak = np.abs(a.values[name]).max()
+        assert np.abs(a.values[name] - b.values[name]).max() <= 1e-9 * peak, name
 
 
 def test_the_file_holds_the_sid_blocks_in_order(pendulum_sid):
