@@ -186,12 +186,12 @@ def test_sizes_are_checked_before_anything_is_allocated(tmp_path, capsys):
 @pytest.mark.parametrize("kernel", ["native", "python"])
 @pytest.mark.parametrize("edits", [
     [("motor_torque = 0.0 ", "motor_torque = 1e12 ")],
-    [("step = 1e-3 ", "step = 10.0 "), ("end_time = 3.0", "end_time = 30.0"),
-     ("interval = 1e-3 ", "interval = 10.0 ")],
-], ids=["1e12 N m torque", "10 s step"])
+    [("step = 1e-3 ", "step = 1000.0 "), ("end_time = 3.0", "end_time = 3000.0"),
+     ("interval = 1e-3 ", "interval = 1000.0 ")],
+], ids=["1e12 N m torque", "1000 s step"])
 def test_a_diverging_run_ends_with_one_message(tmp_path, capsys, kernel, edits):
-    """A step the solver cannot take ends the run with the reason and the partial samples
-    kept, in both engines, and no floating-point warnings on the way."""
+    """A step the solver cannot take, even in 64 parts, ends the run with the reason and
+    the partial samples kept, in both engines, and no floating-point warnings on the way."""
     import warnings
     from conftest import scenario_variant
     from flexfmu.cli import main

@@ -246,7 +246,7 @@ def test_a_step_the_solver_cannot_take_rolls_back(unzipped, capsys):
     steps(s, vr, 0.0, 6)
     state = s.getFMUstate()
     with pytest.raises(FMICallException) as info:
-        steps(s, vr, 1e6, 50, t0=0.006)
+        steps(s, vr, 1e9, 50, t0=0.006)
     assert info.value.status == 2 and "failed" in capsys.readouterr().out
     assert np.all(np.isfinite(s.getReal([vr["tip_x"], vr["tip_y"], vr["tip_z"]])))
     s.setFMUstate(state)
@@ -254,6 +254,30 @@ def test_a_step_the_solver_cannot_take_rolls_back(unzipped, capsys):
     assert after == fresh_run(unzipped, [0.0] * 6 + [300.0] * 3)[-3:]
     s.freeFMUstate(state)
     close(s)
+
+
+def test_steps_too_long_for_the_model_go_on_shorter_and_say_so(tmp_path, compiler, capsys):
+    """P2's beam as eight light welded segments (test_stability): its 1 ms solver steps
+    fail in Newton at the start and go on as halves inside fmi2DoStep, which answers
+    fmi2OK, logs a warning saying so, and gives the in-process run's tip (the torque is
+    the scene's own signal, 1000 + 300 sin 3t N m) to round-off."""
+    from benchmarks.frames import segmented
+    path = tmp_path / "light_chain.toml"
+    path.write_text(segmented(8, attached=False).replace("density = 7700.0", "density = 770.0")
+                    .replace("end_time = 5.0", "end_time = 0.05"))
+    unzipped = extract(str(build_fmu(path, tmp_path / "light.fmu")),
+                       unzipdir=str(tmp_path / "light"))
+    s, vr = instance(unzipped)
+    tips = []
+    for k in range(50):
+        s.doStep(k * 1e-3, 1e-3)
+        tips.append(s.getReal([vr["tip_y"]])[0])
+    log = capsys.readouterr().out
+    assert "solver step(s) failed and were taken again shorter; a shorter solver_step" in log
+    close(s)
+    with pytest.warns(UserWarning, match="went on as halves"):
+        inside = simulate(load_scene(path))
+    assert np.abs(np.array(tips) - inside.values["tip_y"][1:]).max() < 1e-12
 
 
 def test_rollback_with_another_input_equals_a_fresh_instance(unzipped):

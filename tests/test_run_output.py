@@ -44,7 +44,7 @@ def test_a_failed_run_replaces_the_earlier_set_with_a_partial_one(tmp_path, caps
     """An earlier complete set in the folder, then a run of the same scene name that fails:
     the CSV and the NPZ are both the new run's, and both say it is partial."""
     out = tmp_path / "out"
-    scene = scenario_variant(tmp_path, "pendulum_torque.toml", ("end_time = 5.0", "end_time = 0.05"))
+    scene = scenario_variant(tmp_path, "pendulum_torque.toml", ("end_time = 5.0", "end_time = 1.0"))
     assert main(["run", str(scene), "--out", str(out)]) == 0
     scene.write_text(scene.read_text().replace(*EXTREME))
     with pytest.warns(UserWarning):

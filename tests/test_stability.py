@@ -62,25 +62,37 @@ def test_extreme_torque_stops_with_a_clear_error_not_nan(tmp_path):
     assert all(np.all(np.isfinite(v)) for v in partial.values.values())
 
 
-@pytest.mark.parametrize("kernel", ["native", "python"])
-def test_a_fixed_step_too_long_for_a_stiff_chain_fails_with_what_to_try(tmp_path, kernel):
+def test_a_fixed_step_too_long_for_a_stiff_chain_goes_on_in_halves_and_says_so(tmp_path):
     """P2's beam as eight welded segments of two elements each, ten times lighter: a
     1 ms step is too long for their stiffest motion, and Newton is thrown off in the first
-    step. The error says so, with the step and what may pass; error-controlled steps
-    ([solver] tolerance) do pass, to the same tip as 0.1 ms steps (seen 1.4e-7 m)."""
+    step. The step goes on as halves where it fails, in the kernel and the Python path
+    alike; the run warns with the count, and the tip is that of 0.1 ms steps (seen
+    1.4e-7 m; as with error-controlled steps, [solver] tolerance). Steps at the edge of
+    failing may go either way in the two paths' round-off (seen 3 and 1 halved). Where
+    even h / 64 fails, the error says what may pass."""
     from benchmarks.frames import segmented
+    from flexfmu.sim.run import StepWarning
     path = tmp_path / "light_chain.toml"
     path.write_text(segmented(8, attached=False).replace("density = 7700.0", "density = 770.0")
                     .replace("end_time = 5.0", "end_time = 0.2"))
     scene = load_scene(path)
-    scene = replace(scene, solver=replace(scene.solver, kernel=kernel))
-    with pytest.raises(SimulationFailed, match=r"t = 0\.001 s: .*; with fixed steps of 0\.001 s: "
-                       r"a shorter \[solver\] step, or error-controlled steps "
-                       r"\(\[solver\] tolerance\), may pass"):
-        simulate(scene)
-    controlled = simulate(replace(scene, solver=replace(scene.solver, tolerance=1e-4)))
+    runs = {}
+    for kernel in ("native", "python"):
+        with pytest.warns(StepWarning, match=r"\d+ fixed step\(s\) of 0\.001 s failed in "
+                          r"Newton and went on as halves \(down to 1\.56e-05 s where "
+                          r"needed\)") as seen:
+            runs[kernel] = simulate(replace(scene, solver=replace(scene.solver, kernel=kernel)))
+        assert len(seen) == 1
     short = simulate(replace(scene, solver=replace(scene.solver, step=1e-4)))
-    assert np.abs(controlled.values["tip_y"] - short.values["tip_y"]).max() < 1e-6
+    controlled = simulate(replace(scene, solver=replace(scene.solver, tolerance=1e-4)))
+    for run in (runs["native"], runs["python"], controlled):
+        assert np.abs(run.values["tip_y"] - short.values["tip_y"]).max() < 1e-6
+    hopeless = replace(scene, loads=tuple(replace(load, signal=replace(load.signal, offset=1e9))
+                                          for load in scene.loads))
+    with pytest.raises(SimulationFailed, match=r"; with fixed steps of 0\.001 s: a shorter "
+                       r"\[solver\] step, or error-controlled steps \(\[solver\] "
+                       r"tolerance\), may pass"):
+        simulate(hopeless)
 
 
 def test_a_large_elastic_twist_is_reported_though_nothing_deflects(tmp_path):

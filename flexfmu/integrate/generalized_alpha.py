@@ -111,6 +111,7 @@ class GeneralizedAlpha:
     SLOW_CONTRACTION = 0.1      # |delta_k| / |delta_k-1| above which the LU is renewed
     RATE_MAX_AGE = 10           # steps a measured contraction rate is trusted for
     MIN_STEP = 1e-9             # s
+    HALVINGS = 6                # a failed fixed step is split in halves down to h / 2^6
     SPARSE_FROM = 300           # unknowns from which the iteration matrix is factored sparse
 
     def __init__(self, system: System, q0: Configuration, w0: np.ndarray, *, t0: float = 0.0,
@@ -169,7 +170,7 @@ class GeneralizedAlpha:
         while self.state.t < t_end - 1e-12 * max(1.0, abs(t_end)):
             remaining = t_end - self.state.t
             if self.tolerance is None:
-                self.step(min(self.h, remaining))
+                self._fixed_step(min(self.h, remaining), 0)
             else:
                 self._controlled_step(remaining)
 
@@ -180,6 +181,19 @@ class GeneralizedAlpha:
         self.n_steps += 1
 
     # --- the method -------------------------------------------------------------------
+
+    def _fixed_step(self, h: float, halvings: int) -> None:
+        """A fixed step of size h; where Newton fails (or its matrix is singular), the two
+        halves instead, each split again where it fails, up to HALVINGS times (counted in
+        n_rejected); past that the failure of the shortest step is raised."""
+        try:
+            self.step(h)
+        except SolverError:
+            if halvings == self.HALVINGS:
+                raise
+            self.n_rejected += 1
+            self._fixed_step(0.5 * h, halvings + 1)
+            self._fixed_step(0.5 * h, halvings + 1)
 
     def _controlled_step(self, remaining: float) -> None:
         while True:

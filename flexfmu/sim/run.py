@@ -3,6 +3,7 @@ controller loop at its own sampling instants."""
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -165,6 +166,7 @@ def _run_python(scene: Scene, plant: Plant, times, control, record, bar, motion)
     except KeyboardInterrupt:
         raise SimulationInterrupted(f"{scene.file}: interrupted at t = {t:.6g} s",
                                     result()) from None
+    _report_halvings(scene, getattr(integ, "n_rejected", 0))
     return result()
 
 
@@ -210,7 +212,22 @@ def _run_native(scene: Scene, plant: Plant, times, control, record, bar, motion)
                                     result)
     if failure:
         raise SimulationFailed(_failed(scene, plant, failure), result)
+    _report_halvings(scene, instance.counters["rejected"])
     return result
+
+
+class StepWarning(UserWarning):
+    """Fixed steps that Newton failed on and that went on in halves."""
+
+
+def _report_halvings(scene: Scene, failed: int) -> None:
+    """Warn once where fixed generalized-alpha steps had to be split to pass."""
+    s = scene.solver
+    if failed and s.tolerance is None:
+        warnings.warn(StepWarning(
+            f"{scene.file}: {failed} fixed step(s) of {s.step:g} s failed in Newton and went "
+            f"on as halves (down to {s.step / 2**GeneralizedAlpha.HALVINGS:.3g} s where "
+            "needed); a shorter [solver] step avoids it"), stacklevel=3)
 
 
 def _failed(scene: Scene, plant: Plant, message: str) -> str:

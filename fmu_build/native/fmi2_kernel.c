@@ -468,12 +468,20 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean no
         }
     fx_get_state(c->kernel, c->scratch, c->state_size);
     for (int i = 0; i < c->n_inputs; ++i) fx_set_input(c->kernel, i, c->inputs[i]);
+    fx_counters before, after;
+    fx_get_counters(c->kernel, &before);
     if (fx_advance_to(c->kernel, t + h)) {
         logf_(c, fmi2Discard, "logStatusDiscard", "t = %.9g s: step of %g s failed: %s", t, h,
               fx_message(c->kernel));
         fx_set_state(c->kernel, c->scratch, c->state_size);
         return fmi2Discard;
     }
+    fx_get_counters(c->kernel, &after);
+    if (after.rejected > before.rejected)
+        logf_(c, fmi2Warning, "logStatusWarning",
+              "t = %.9g s: %ld solver step(s) failed and were taken again shorter; a "
+              "shorter solver_step avoids it",
+              t, after.rejected - before.rejected);
     c->sensors_valid = 0;
     return fmi2OK;
 }

@@ -10,6 +10,7 @@
 #define SLOW_CONTRACTION 0.1  /* |delta_k| / |delta_k-1| above which the factors are renewed */
 #define RATE_MAX_AGE     10   /* steps a measured contraction rate is trusted for */
 #define MIN_STEP         1e-9 /* s */
+#define HALVINGS         6    /* a failed fixed step is split in halves down to h / 2^6 */
 
 static double max_abs(const double *v, int n)
 {
@@ -321,6 +322,22 @@ static fx_status controlled_step(fx_instance *in, double remaining)
     }
 }
 
+/* GeneralizedAlpha._fixed_step: a step of size h, or where it fails (not for want of
+ * memory) its two halves, each split again where it fails, up to HALVINGS times. */
+static fx_status fixed_step(fx_instance *in, double h, int halvings)
+{
+    double err;
+    fx_status st = attempt(in, h, &err);
+    if (!st) {
+        accept(in);
+        return FX_OK;
+    }
+    if (st == FX_ERROR_MEMORY || halvings == HALVINGS) return st;
+    in->counters.rejected++;
+    st = fixed_step(in, 0.5 * h, halvings + 1);
+    return st ? st : fixed_step(in, 0.5 * h, halvings + 1);
+}
+
 /* GeneralizedAlpha.advance_to */
 fx_status fx_advance(fx_instance *in, double t_end)
 {
@@ -336,11 +353,8 @@ fx_status fx_advance(fx_instance *in, double t_end)
         fx_status st;
         if (in->tolerance > 0)
             st = controlled_step(in, remaining);
-        else {
-            double err;
-            st = attempt(in, fmin(in->h, remaining), &err);
-            if (!st) accept(in);
-        }
+        else
+            st = fixed_step(in, fmin(in->h, remaining), 0);
         if (st) {
             in->eval_valid = 0;
             return st;
