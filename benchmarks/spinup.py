@@ -76,14 +76,18 @@ def segmented(omega: int, n: int, elements: int, modes: int) -> str:
     return "".join(parts) + solver
 
 
-def hub_frame(result, omega: int):
-    """(v_tip, u_tip) of a run with the tip's global position: its displacement along the
-    hub frame's y and x axes (SCENES.md)."""
+def in_hub_frame(omega: int, t, x, y):
+    """(v_tip, u_tip) from the tip's global position (x, y) at times t: its displacement
+    along the hub frame's y and x axes (SCENES.md)."""
     spin = SpinUp(float(omega), 15.0)
-    theta = np.array([spin(t, {}) for t in result.t])
-    x, y = result.values["tip_x"], result.values["tip_y"]
+    theta = np.array([spin(time, {}) for time in t])
     return (-np.sin(theta) * x + np.cos(theta) * y,
             np.cos(theta) * x + np.sin(theta) * y - LENGTH)
+
+
+def hub_frame(result, omega: int):
+    """(v_tip, u_tip) of a run with the tip's global position as sensors."""
+    return in_hub_frame(omega, result.t, result.values["tip_x"], result.values["tip_y"])
 
 
 def run_text(text: str, folder: Path, name: str):
@@ -140,10 +144,7 @@ def exudyn_spinup(omega: int, elements: int, h: float):
     s.linearSolver.solverType = exu.LinearSolverType.EigenSparse
     mbs.SolveDynamic(s, exu.DynamicSolverType.GeneralizedAlpha)
     data = mbs.GetSensorStoredData(sensor)
-    theta = np.array([spin(t, {}) for t in data[:, 0]])
-    x, y = data[:, 1], data[:, 2]
-    return (data[:, 0], -np.sin(theta) * x + np.cos(theta) * y,
-            np.cos(theta) * x + np.sin(theta) * y - LENGTH)
+    return (data[:, 0], *in_hub_frame(omega, data[:, 0], data[:, 1], data[:, 2]))
 
 
 def ancf_runs(omega: int) -> dict:

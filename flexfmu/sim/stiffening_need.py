@@ -31,13 +31,16 @@ def _diagonals(cases: np.ndarray, stiffness: np.ndarray) -> np.ndarray:
     return np.diagonal(cases, axis1=1, axis2=2) / stiffness
 
 
+def _comparable(body: ReducedBody) -> bool:
+    """Whether the body has stiffening terms and elastic stiffness to weigh them against."""
+    return body.stiffening is not None and body.n_modes > 0 and bool(np.all(body.stiffness > 0))
+
+
 def spin_diagonals(body: ReducedBody) -> np.ndarray | None:
     """(6, m): the diagonals of the centrifugal cases over omega_k^2, or None where the
     body has no stiffening terms (or no elastic stiffness to compare with)."""
-    st = body.stiffening
-    if st is None or not body.n_modes or not np.all(body.stiffness > 0):
-        return None
-    return _diagonals(st.inertial[SPIN_CASES], body.stiffness)
+    return _diagonals(body.stiffening.inertial[SPIN_CASES], body.stiffness) \
+        if _comparable(body) else None
 
 
 def spin_stiffening(diagonals: np.ndarray, omega: np.ndarray) -> np.ndarray:
@@ -73,8 +76,7 @@ def _stresses(scene, name: str, body: ReducedBody):
                 rate = _top_rate(j.motion, end)
                 axis = np.asarray(j.axis, float) / np.linalg.norm(j.axis)
                 yield (f"joint {j.name!r} spins up to {rate:.3g} rad/s",
-                       spin_stiffening(_diagonals(st.inertial[SPIN_CASES], body.stiffness),
-                                       rate * axis))
+                       spin_stiffening(spin_diagonals(body), rate * axis))
     g = np.asarray(scene.gravity, float)
     if g.any():
         yield (f"gravity {np.linalg.norm(g):.3g} m/s^2",
@@ -100,7 +102,7 @@ def choose_stiffening(scene, bodies: dict) -> tuple[bool, str]:
         return setting, "stiffening on, as the scene asks" if setting else ""
     worst = (0.0, "", "", 0)
     for name, body in bodies.items():
-        if body.stiffening is None or not body.n_modes or not np.all(body.stiffness > 0):
+        if not _comparable(body):
             continue
         for what, share in _stresses(scene, name, body):
             k = int(np.argmax(share))
