@@ -55,6 +55,7 @@ def test_redundant_four_bar_assembles_runs_and_reports(capsys, tmp_path):
     assert main(["run", str(FOURBAR), "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert out.count("redundant constraint removed") == 3
+    assert "stiffening left out: no prescribed spin, gravity or applied force" in out
 
 
 def test_assembly_closes_a_slightly_open_loop(tmp_path):
