@@ -28,6 +28,7 @@ import scipy.linalg as sla
 
 from ..modal.invariants import Invariants
 from ..modal.reduced_body import ReducedBody
+from ..modal.stiffening import PAIRS
 from .rotations import cross
 
 
@@ -218,8 +219,7 @@ class BodyModel:
             om = w[3:6]
             s[:3] = A.T @ (w_dot[:3] - g)
             s[3:6] = w_dot[3:6]
-            s[6:] = [om[0] * om[0], om[1] * om[1], om[2] * om[2], om[0] * om[1],
-                     om[1] * om[2], om[0] * om[2]]
+            s[6:] = [om[i] * om[j] for i, j in PAIRS]
         return -np.tensordot(s, st.inertial, axes=1) @ a
 
     def elastic_forces(self, a, ad) -> np.ndarray:

@@ -191,6 +191,8 @@ void fx_expm_so3(const double *theta, double *R);
 void fx_skew(const double *v, double *S);
 void fx_cross(const double *a, const double *b, double *out);
 void fx_mat3_mul(const double *a, const double *b, double *out);
+void fx_mat3_vec(const double *A, const double *v, double *out);
+void fx_mat3_tvec(const double *A, const double *v, double *out);
 
 /* model.c: kinematics, constraints, forces */
 void fx_retract(const fx_plant *p, const double *q, const double *dq, double *out);

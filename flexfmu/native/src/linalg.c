@@ -34,6 +34,18 @@ void fx_mat3_mul(const double *a, const double *b, double *out)
     for (int k = 0; k < 9; ++k) out[k] = t[k];
 }
 
+/* out = A v and out = A^T v for a row-major 3 x 3 A (out may not alias v). */
+void fx_mat3_vec(const double *A, const double *v, double *out)
+{
+    for (int i = 0; i < 3; ++i)
+        out[i] = A[i * 3] * v[0] + A[i * 3 + 1] * v[1] + A[i * 3 + 2] * v[2];
+}
+
+void fx_mat3_tvec(const double *A, const double *v, double *out)
+{
+    for (int i = 0; i < 3; ++i) out[i] = A[i] * v[0] + A[3 + i] * v[1] + A[6 + i] * v[2];
+}
+
 /* exp(skew(theta)) by Rodrigues' formula, with the series near 0. */
 void fx_expm_so3(const double *theta, double *R)
 {

@@ -240,7 +240,7 @@ static void body_terms(fx_instance *in, int b, const double *q, const double *w,
         if (!w) return;
         if (p->gravity_on) {
             double gb[3];
-            for (int i = 0; i < 3; ++i) gb[i] = A[i] * g[0] + A[3 + i] * g[1] + A[6 + i] * g[2];
+            fx_mat3_tvec(A, g, gb);
             for (int k = 0; k < m; ++k)
                 f[o + k] += B->St[k] * gb[0] + B->St[m + k] * gb[1] + B->St[2 * m + k] * gb[2];
         }
@@ -282,7 +282,7 @@ static void body_terms(fx_instance *in, int b, const double *q, const double *w,
         const double *rd = wb, *om = wb + 3, *ad = wb + 6;
         double vb[3], Mvw_dot[9] = {0}, J_dot[9] = {0}, p_v_rot[3], p_w[3], t1[3], t2[3], t3[3];
         double *Mwa_dot = in->vtmp2 + 9 * m; /* (3, m), then om ad^T (3, m) */
-        for (int i = 0; i < 3; ++i) vb[i] = A[i] * rd[0] + A[3 + i] * rd[1] + A[6 + i] * rd[2];
+        fx_mat3_tvec(A, rd, vb);
         for (int e = 0; e < 3 * m; ++e) Mwa_dot[e] = 0.0;
         for (int k = 0; k < m; ++k) {
             for (int e = 0; e < 9; ++e) {
@@ -341,8 +341,8 @@ static void body_terms(fx_instance *in, int b, const double *q, const double *w,
         }
         if (p->gravity_on) { /* V = -g . (m r + A S(a)), S(a) = S0 + St a */
             double gb[3], S[3], c[3];
+            fx_mat3_tvec(A, g, gb);
             for (int i = 0; i < 3; ++i) {
-                gb[i] = A[i] * g[0] + A[3 + i] * g[1] + A[6 + i] * g[2];
                 S[i] = B->S0[i];
                 for (int l = 0; l < m; ++l) S[i] += B->St[i * m + l] * a[l];
                 f[o + i] += B->mass * g[i];
@@ -410,7 +410,7 @@ void fx_add_stiffening(const fx_instance *in, const double *q, const double *w, 
             s[10] = om[1] * om[2];
             s[11] = om[0] * om[2];
         }
-        for (int i = 0; i < 3; ++i) s[i] = A[i] * acc[0] + A[3 + i] * acc[1] + A[6 + i] * acc[2];
+        fx_mat3_tvec(A, acc, s);
         subtract_weighted(B->G, s, 12, m, a, sign, out + first);
     }
     for (int k = 0; k < p->n_stress_points; ++k) { /* forces at interface nodes */
@@ -425,7 +425,7 @@ void fx_add_stiffening(const fx_instance *in, const double *q, const double *w, 
             for (int i = 0; i < 3; ++i) F[i] = value * l->data[i];
         } else
             for (int i = 0; i < 3; ++i) F[i] = pt->rows[i] >= 0 ? pt->sign * lam[pt->rows[i]] : 0.0;
-        for (int i = 0; i < 3; ++i) Fb[i] = A[i] * F[0] + A[3 + i] * F[1] + A[6 + i] * F[2];
+        fx_mat3_tvec(A, F, Fb);
         subtract_weighted(pt->H, Fb, 3, m, a, sign, out + first);
     }
 }
@@ -446,8 +446,7 @@ void fx_foreshortening(const fx_plant *p, const double *q, int b, const double *
         }
         u2[i] = -0.5 * v;
     }
-    for (int i = 0; i < 3; ++i)
-        global[i] = A[i * 3] * u2[0] + A[i * 3 + 1] * u2[1] + A[i * 3 + 2] * u2[2];
+    fx_mat3_vec(A, u2, global);
 }
 
 /* Loads: add J^T force of marker k's body into f. */
