@@ -11,7 +11,7 @@ import json
 import os
 import tempfile
 import zipfile
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -163,7 +163,8 @@ class ReducedBody:
 
 
 def source_hash(model: FEModel, reduction: Reduction) -> str:
-    """SHA-256 of the FE data (nodes, DOFs, supports, K, M) and the reduction settings."""
+    """SHA-256 of the FE data (nodes, DOFs, supports, K, M, element groups) and the
+    reduction settings."""
     h = hashlib.sha256()
     h.update(f"flexfmu reduced body v{FORMAT_VERSION}".encode())
     for arr in (model.node_ids, model.coords, model.dofs, model.fixed):
@@ -173,6 +174,12 @@ def source_hash(model: FEModel, reduction: Reduction) -> str:
         mat.sort_indices()
         for arr in (mat.indptr, mat.indices, mat.data):
             h.update(np.ascontiguousarray(arr).tobytes())
+    for group in model.elements:   # the element data behind the stresses and stiffening
+        h.update(group.kind.encode())
+        for f in fields(group):
+            value = getattr(group, f.name)
+            h.update(np.ascontiguousarray(value).tobytes() if isinstance(value, np.ndarray)
+                     else repr(value).encode())
     h.update(json.dumps(reduction.key(), sort_keys=True).encode())
     return h.hexdigest()
 
@@ -192,6 +199,8 @@ def stress_shapes(model: FEModel, shapes: np.ndarray) -> dict:
     centres (``<kind>_centres``, (E, 3) [m]) that locate them."""
     out = {}
     for group in model.elements:
+        if not hasattr(group, "stress_shapes"):
+            continue
         conn = np.asarray(group.connectivity)
         rows = model.dof_table[conn].reshape(conn.shape[0], -1)
         shapes_of_group = group.stress_shapes(model.coords, shapes[rows])

@@ -12,7 +12,7 @@ import numpy as np
 from ..errors import InputError
 from ..fe import BeamSection, FEModel, Material, fix, node_at, nodes_in_box
 from ..fe.mesh import rectangular_plate, straight_beam
-from ..fe.readers import read_full, read_harwell_boeing, read_matrix_market
+from ..fe.readers import read_full, read_harwell_boeing, read_matrix_market, with_solid_elements
 from ..modal.damping import Damping
 from ..modal.reduced_body import Reduction
 from .toml_table import Table
@@ -115,6 +115,9 @@ def build_fe(t: Table, name: str, materials: dict, base: Path) -> FEModel:
         elif mesh == "ansys_full":
             model = read_full(_file(t, "file", base), nodes=_file(t, "nodes", base, required=False),
                               name=name)
+            elements = _file(t, "elements", base, required=False)
+            if elements is not None:
+                model = with_solid_elements(model, elements)
         else:
             reader = read_harwell_boeing if mesh == "harwell_boeing" else read_matrix_market
             model = reader(*(_file(t, k, base) for k in ("stiffness", "mass", "mapping", "nodes")),

@@ -248,9 +248,10 @@ def build_plant(scene: Scene, *, cache_dir=None, reduced: dict | None = None) ->
     if scene.solver.stiffening:
         for body in bld.bodies:
             if body.n_modes and body.reduced.stiffening is None:
-                raise InputError("this body has no geometric stiffening terms: only built-in "
-                                 "beam and shell elements carry them, and the body needs a "
-                                 "node to hold it at (a frame or interface node, or supports)",
+                raise InputError("this body has no geometric stiffening terms: built-in beams "
+                                 "and shells carry them, and ANSYS bodies given their "
+                                 "SOLID186 elements (fe.elements); and the body needs a node "
+                                 "to hold it at (a frame or interface node, or supports)",
                                  where=scene.file,
                                  field=f"bodies.{body.name}", value=None)
     system = System(bld.bodies, bld.markers, joints, loads, np.asarray(scene.gravity, float),

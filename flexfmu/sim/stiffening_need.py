@@ -116,6 +116,7 @@ def choose_stiffening(scene, bodies: dict) -> tuple[bool, str]:
     lacking = [n for n, b in bodies.items() if b.n_modes and b.stiffening is None]
     if lacking:
         return False, (f"stiffening left out, although {what}: body {lacking[0]!r} has no "
-                       "stiffening terms (only built-in beam and shell elements carry them)")
+                       "stiffening terms (built-in beams and shells carry them, and ANSYS "
+                       "bodies given their SOLID186 elements)")
     return True, (f"stiffening on: {what}, which changes the stiffness of mode {k + 1} "
                   f"({bodies[name].frequencies_hz[k]:.3g} Hz) of body {name!r} by {share:.0%}")

@@ -42,7 +42,15 @@ def rst(path: str) -> dict:
 def archive(path: str) -> dict:
     from ansys.mapdl import reader
     a = reader.Archive(path)
-    return {"node_ids": np.asarray(a.nnum), "coords": np.asarray(a.nodes, float)[:, :3]}
+    # each element: material, type, real, section, coordinate system, death, solid model,
+    # shape, element number, base element, then its nodes
+    width = max((len(e) for e in a.elem), default=10)
+    elements = np.full((len(a.elem), width), -1, dtype=np.int64)
+    for k, e in enumerate(a.elem):
+        elements[k, :len(e)] = e
+    return {"node_ids": np.asarray(a.nnum), "coords": np.asarray(a.nodes, float)[:, :3],
+            "elements": elements,
+            "element_types": np.asarray(a.ekey, dtype=np.int64).reshape(-1, 2)}
 
 
 def main(argv) -> int:

@@ -1,0 +1,229 @@
+"""Solid bodies imported from ANSYS: the SOLID186 elements of an archive give the body's
+geometric stiffness. The data: ansys-mapdl-reader's HexBeam, a 1 x 1 x 5 bar of 40
+20-node hexahedra clamped at z = 0 (file.full, its archive HexBeam.cdb). The .full file was
+written with E = 1.69e7, nu = 0.31 (a titanium bar in inch units: the mass matrix gives a
+density of 4.06e-4 lbf s^2/in^4), the archive holds another material (EX = 7e10,
+NUXY = 0.35); the tests give the archive the .full file's material."""
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+import scipy.sparse.linalg as spla
+
+from flexfmu.errors import InputError
+from flexfmu.fe import node_at
+from flexfmu.fe.readers import read_full, with_solid_elements
+from flexfmu.fe.solid import GAUSS, NATURAL, assemble, assembled_stiffness, shape_gradients
+from flexfmu.modal.eigen import normal_modes
+from flexfmu.scene import load_scene
+from flexfmu.sim.plant import build_plant
+from flexfmu.sim.run import simulate
+
+pytest.importorskip("ansys.mapdl.reader")
+from ansys.mapdl.reader import examples  # noqa: E402
+
+E_FULL, NU_FULL = 1.69e7, 0.31
+ARCHIVE = Path(examples.hexarchivefile).read_text()
+
+
+def archive(tmp_path, text=None) -> Path:
+    """HexBeam.cdb with the .full file's material (or ``text``), in ``tmp_path``."""
+    if text is None:
+        text = ARCHIVE.replace("7.000000000E+10", "1.690000000E+07").replace(
+            "NUXY,       1, 1, 0.350000000", "NUXY,       1, 1, 0.310000000")
+    path = tmp_path / "HexBeam.cdb"
+    path.write_text(text)
+    return path
+
+
+@pytest.fixture(scope="module")
+def full_model():
+    """The .full file's model (read once: each ANSYS read is a child process)."""
+    return read_full(examples.fullfile)
+
+
+@pytest.fixture
+def model(full_model, tmp_path):
+    """The model with the elements of the archive with its material."""
+    return with_solid_elements(full_model, archive(tmp_path))
+
+
+def test_serendipity_gradients_reproduce_linear_fields():
+    """At the Gauss points and at random points: sum_a grad N_a = 0 and
+    sum_a x_a (grad N_a)^T = I, so a linear field has the exact gradient."""
+    rng = np.random.default_rng(1)
+    for point in np.vstack([GAUSS, rng.uniform(-1, 1, (5, 3))]):
+        grad = shape_gradients(point)
+        assert np.abs(grad.sum(axis=0)).max() < 1e-14
+        assert np.abs(NATURAL.T @ grad - np.eye(3)).max() < 1e-14
+
+
+def test_the_archives_solid186_elements_give_the_full_files_stiffness(model):
+    """The 40 hexahedra assembled with reduced integration against ANSYS's K (seen
+    2.5e-13 of its largest entry): element, node order, integration and material agree."""
+    (group,) = model.elements
+    assert group.connectivity.shape == (40, 20)
+    assert (group.youngs_modulus, group.poisson_ratio) == (E_FULL, NU_FULL)
+    K = assembled_stiffness(group, model.coords, model.dof_table[:, :3], model.n_dof)
+    free = model.free
+    diff = abs((K - model.stiffness)[free][:, free]).max() / abs(model.stiffness).max()
+    assert diff < 1e-11
+
+
+def test_an_archive_that_is_not_the_models_is_refused(full_model, tmp_path):
+    """The archive as shipped (another material): a wrong geometric stiffness would follow,
+    so it is an error naming the archive."""
+    with pytest.raises(InputError, match="do not give the stiffness") as err:
+        with_solid_elements(full_model, archive(tmp_path, ARCHIVE))
+    assert "HexBeam.cdb" in str(err.value)
+
+
+@pytest.mark.parametrize("old, new, message", [
+    ("ET,        1,186", "ET,        1,185", "only SOLID186"),
+    ("MPDATA,R5.0, 1,NUXY,       1, 1, 0.350000000    ,\n", "", "needs EX and PRXY"),
+    ("MPDATA,R5.0, 1,EX  ,       1, 1, 7.000000000E+10,",
+     "MPDATA,R5.0, 2,EX  ,       1, 1, 7.000000000E+10, 7.1E+10,", "temperature-dependent"),
+    ("MPDATA,R5.0, 1,EX  ,       1, 1, 7.000000000E+10,", "MPDATA,R5.0, 1,EX  ,  one,",
+     "malformed MPDATA"),
+], ids=["element type", "no Poisson ratio", "temperature table", "malformed"])
+def test_bad_archives_are_named(full_model, tmp_path, old, new, message):
+    assert old in ARCHIVE
+    with pytest.raises(InputError, match=message):
+        with_solid_elements(full_model, archive(tmp_path, ARCHIVE.replace(old, new)))
+
+
+def test_the_clamped_bar_buckles_at_eulers_load_with_engessers_shear_correction(model):
+    """K_G of a uniform axial stress -P/A on 20 modes: (K + P K_G(1)) phi = 0 gives
+    P_cr against pi^2 EI / (4 L^2) / (1 + P_E / (kappa G A)), kappa = 10 (1 + nu) /
+    (12 + 11 nu) (Cowper) for the square section (seen 0.75 % above it, a pair for the two
+    axes); a missing factor or a wrong stress would be off by far more than 1.5 %."""
+    (group,) = model.elements
+    modes = normal_modes(model, 20)
+    x = model.coords
+    strain = 1.0 / E_FULL                                   # P = 1, A = 1
+    u = np.zeros((model.n_nodes, 6))
+    u[:, :3] = np.column_stack([NU_FULL * strain * x[:, 0], NU_FULL * strain * x[:, 1],
+                                -strain * x[:, 2]])
+    phi = np.zeros((model.n_nodes, 6, 20))
+    present = model.dof_table >= 0
+    phi[present] = modes.shapes[model.dof_table[present]]
+    conn = group.connectivity
+    KG = group.geometric_stiffening(x, u[conn].reshape(40, 120, 1),
+                                    phi[conn].reshape(40, 120, 20))[0]
+    loads = np.sort(sla.eigh(np.diag((2 * np.pi * modes.frequencies_hz) ** 2), -KG,
+                             eigvals_only=True))
+    loads = loads[loads > 0]
+    euler = np.pi**2 * E_FULL / 12 / (4 * 5.0**2)
+    kappa = 10 * (1 + NU_FULL) / (12 + 11 * NU_FULL)
+    engesser = euler / (1 + euler / (kappa * E_FULL / (2 * (1 + NU_FULL))))
+    assert abs(loads[0] / engesser - 1) < 0.015
+    assert abs(loads[1] / loads[0] - 1) < 1e-9
+
+
+COLUMN = """
+[scene]
+name = "column"
+description = "ANSYS HexBeam clamped at z = 0, pressed along its axis at the top centre"
+gravity = [0.0, 0.0, 0.0]
+
+[bodies.column]
+type = "flexible"
+
+[bodies.column.fe]
+mesh = "ansys_full"
+file = "{full}"
+nodes = "HexBeam.cdb"
+elements = "HexBeam.cdb"
+
+[bodies.column.modes]
+interface = [[0.5, 0.5, 5.0]]
+count = 6
+
+[[loads]]
+name = "press"
+type = "force"
+body = "column"
+at = [0.5, 0.5, 5.0]
+direction = [0.0, 0.0, -1.0]
+signal = {{ type = "constant", value = {press} }}
+
+[[loads]]
+name = "push"
+type = "force"
+body = "column"
+at = [0.5, 0.5, 5.0]
+direction = [1.0, 0.0, 0.0]
+signal = {{ type = "constant", value = 100.0 }}
+
+[[sensors]]
+name = "tip_x"
+type = "displacement"
+body = "column"
+at = [0.5, 0.5, 5.0]
+component = "x"
+
+[solver]
+step = 1e-5
+
+[output]
+end_time = 0.012
+interval = 1e-5
+"""
+PRESS = 68000.0      # about half the buckling load
+
+
+def pressed_frequencies_hz(model, press: float) -> np.ndarray:
+    """The lowest two frequencies of the full FE model under ``press`` at the top centre:
+    (K + K_G(u), M), K u = the nodal force, K_G from the elements' stresses."""
+    (group,) = model.elements
+    top = node_at(model, [0.5, 0.5, 5.0])
+    force = np.zeros(model.n_dof)
+    force[model.dof_table[top, 2]] = -press
+    free = model.free
+    K, M = model.stiffness.tocsc(), model.mass.tocsc()
+    u = np.zeros(model.n_dof)
+    u[free] = spla.spsolve(K[free][:, free], force[free])
+    nodal = np.zeros((model.n_nodes, 6))
+    present = model.dof_table >= 0
+    nodal[present] = u[model.dof_table[present]]
+    conn = group.connectivity
+    kg = group.geometric_stiffness(model.coords, nodal[conn].reshape(40, 120, 1))[..., 0]
+    kg = np.einsum("eab,ij->eaibj", kg, np.eye(3)).reshape(40, 60, 60)     # k_ab I_3
+    KG = assemble(kg, conn, model.dof_table[:, :3], model.n_dof)
+    A, B = (K + KG).toarray()[np.ix_(free, free)], M.toarray()[np.ix_(free, free)]
+    return np.sqrt(sla.eigh(A, B, eigvals_only=True, subset_by_index=[0, 1])) / (2 * np.pi)
+
+
+def mean_frequency_hz(t, v) -> float:
+    """1 / the mean period between upward crossings of v's mid-range."""
+    v = v - 0.5 * (v.max() + v.min())
+    up = np.flatnonzero((v[:-1] < 0) & (v[1:] >= 0))
+    crossings = t[up] - v[up] * (t[up + 1] - t[up]) / (v[up + 1] - v[up])
+    return 1.0 / np.diff(crossings).mean()
+
+
+def test_the_imported_column_pressed_at_its_top_sways_at_the_stressed_frequency(model, tmp_path):
+    """The bar under half its buckling load, pushed sideways at the top: "auto" turns
+    stiffening on (the press is foreseen), and the tip sways at the first frequency of the
+    full FE model with the geometric stiffness of the press (seen 926.0 Hz against
+    926.3 Hz), in the kernel and in Python alike; without stiffening it keeps the unstressed
+    1283.2 Hz. The test bounds: 0.2 % and 0.1 %, the two engines to 1e-9 of the peak."""
+    stressed = pressed_frequencies_hz(model, PRESS)
+    assert stressed[0] < 0.75 * 1283.2 and abs(stressed[1] / stressed[0] - 1) < 1e-9
+    path = tmp_path / "column.toml"
+    path.write_text(COLUMN.format(full=Path(examples.fullfile).as_posix(), press=PRESS))
+    scene = load_scene(path)
+    plant = build_plant(scene)
+    assert plant.stiffening.startswith("stiffening on: load 'press'")
+    runs = {}
+    for kernel in ("native", "python"):
+        r = simulate(replace(scene, solver=replace(scene.solver, kernel=kernel)))
+        runs[kernel] = r.values["tip_x"]
+    peak = np.abs(runs["python"]).max()
+    assert np.abs(runs["native"] - runs["python"]).max() < 1e-9 * peak
+    assert abs(mean_frequency_hz(r.t, runs["native"]) / stressed[0] - 1) < 2e-3
+    linear = simulate(replace(scene, solver=replace(scene.solver, stiffening=False)))
+    assert abs(mean_frequency_hz(linear.t, linear.values["tip_x"]) / 1283.2004 - 1) < 1e-3
