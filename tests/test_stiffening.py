@@ -1,6 +1,7 @@
 """First-order geometric stiffening: the reduction's load cases against beam theory, and
 the run-time term against the reduction's."""
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -11,8 +12,11 @@ from scipy.optimize import brentq
 
 from flexfmu.errors import FlexfmuError, InputError
 from flexfmu.fe import BeamSection, Material, straight_beam
+from flexfmu.mbs.body import BodyModel
+from flexfmu.mbs.rotations import expm_so3
+from flexfmu.modal.lumped import lump_point_mass, point_invariants
 from flexfmu.modal.reduced_body import ReducedBody, Reduction, reduce
-from flexfmu.modal.stiffening import CASES
+from flexfmu.modal.stiffening import CASES, PAIRS, case_fields
 from flexfmu.scene import load_scene
 from flexfmu.sim.plant import build_plant
 from flexfmu.sim.run import simulate
@@ -414,33 +418,65 @@ def test_a_run_without_stiffening_says_when_its_spin_needs_it(kernel):
             simulate(scene)
 
 
-def test_a_lumped_mass_foreshortening_carries_exactly_its_centrifugal_stiffening():
-    """With stiffening, a lumped mass moves with its node's foreshortening: the inertia it
-    adds, second order in q, gives through dT/dq = omega^T dJ/dq omega / 2 the same modal
-    force as the d'Alembert centrifugal cases it replaces, for any spin (to round-off)."""
-    from flexfmu.modal.stiffening import case_fields, foreshortening_inertia
+def lumped_tip(stiffening: bool):
+    """The cantilever with a 50 kg point mass lumped at its tip, and the tip's index."""
     body = cantilever(20, tip=True)
-    st = body.stiffening
-    H = st.node_terms(20)
-    x, mass = body.coords[20], 50.0
-    C = foreshortening_inertia(x, mass, H)
-    rng = np.random.default_rng(7)
-    omega, q = rng.standard_normal(3), rng.standard_normal(body.n_modes)
-    # dT/dq_k = omega . (sum_l (C_kl + C_lk) q_l) omega / 2
-    from_energy = 0.5 * np.einsum("i,klij,l,j->k", omega, C + C.transpose(1, 0, 2, 3), q, omega)
-    products = np.array([omega[i] * omega[j] for i, j in
-                         ((0, 0), (1, 1), (2, 2), (0, 1), (1, 2), (0, 2))])
-    fields = case_fields(x[None, :])[6:, 0, :]                        # (6, 3)
-    G = -mass * np.einsum("ci,ikl->ckl", fields, H)                   # the replaced cases
-    from_cases = -np.einsum("c,ckl,l->k", products, G, q)
-    assert np.allclose(from_energy, from_cases, rtol=1e-12, atol=1e-12 * np.abs(from_cases).max())
+    return lump_point_mass(body, 20, 50.0, np.zeros((3, 3)), stiffening=stiffening), 20
+
+
+def test_a_node_mass_less_its_linear_part_is_the_point_the_invariants_hold():
+    """The node mass's linear kinematics, G0 = [A^T, -skew(x + Phi q), Phi], give the mass
+    matrix (off its modal block, where the invariants' modal mass is the identity) and the
+    velocity products of the same point in the invariants (to round-off): so adding its
+    second-order kinematics less G0's changes exactly the point's second order."""
+    body, tip = lumped_tip(True)
+    (nm,) = body.node_masses
+    point = BodyModel("point", point_invariants(nm.point, np.vstack([nm.phi, 0 * nm.phi]),
+                                                nm.mass, np.zeros((3, 3))),
+                      np.zeros(body.n_modes), np.zeros((body.n_modes, body.n_modes)))
+    rng = np.random.default_rng(3)
+    A = expm_so3(rng.standard_normal(3))
+    q, w = 0.01 * rng.standard_normal(body.n_modes), rng.standard_normal(6 + body.n_modes)
+    (_, _), (G0, c0) = point._node_mass_maps(nm, A, q, w)
+    M = point.mass_matrix(A, q)
+    assert np.abs((M - nm.mass * G0.T @ G0)[:6]).max() < 1e-12 * np.abs(M).max()
+    h = point.inertia_forces(A, q, w)
+    assert np.abs(h - nm.mass * G0.T @ c0).max() < 1e-12 * np.abs(h).max()
+
+
+def test_a_node_mass_carries_the_load_cases_it_replaces():
+    """Lumped with stiffening, the tip moves with its foreshortening: to first order in q the
+    modal force of its inertia and weight on dp/dq = Phi - H q is the stiffening of its
+    d'Alembert load cases, -sum_c s_c G_c q with G_c = -m v_c(x) . H, for a frame that
+    accelerates, turns faster and spins (all twelve cases at once, gravity in the first
+    three); to 1e-6 of it at |q| ~ 1e-6."""
+    body, tip = lumped_tip(True)
+    (nm,) = body.node_masses
+    with_it = BodyModel.flexible(body)
+    without = BodyModel.flexible(dataclasses.replace(body, node_masses=()))
+    rng = np.random.default_rng(11)
+    A, g = expm_so3(rng.standard_normal(3)), np.array([0.0, -9.81, 0.0])
+    q = 1e-6 * rng.standard_normal(body.n_modes)
+    w = np.concatenate([rng.standard_normal(6), np.zeros(body.n_modes)])
+    w_dot = np.concatenate([rng.standard_normal(6), np.zeros(body.n_modes)])
+
+    def modal_force(model):
+        f = model.gravity_forces(np.zeros(3), A, q, g) - model.inertia_forces(A, q, w) \
+            - model.mass_matrix(A, q) @ w_dot
+        return f[6:]
+    om = w[3:6]
+    s = np.concatenate([A.T @ (w_dot[:3] - g), w_dot[3:6], [om[i] * om[j] for i, j in PAIRS]])
+    G = -nm.mass * np.einsum("ci,ikl->ckl", case_fields(nm.point[None, :])[:, 0, :], nm.H)
+    expected = -np.einsum("c,ckl,l->k", s, G, q)
+    got = modal_force(with_it) - modal_force(without)
+    assert np.abs(got - expected).max() < 1e-6 * np.abs(expected).max()
 
 
 def test_the_pendulum_spun_over_the_top_against_the_chain(tmp_path):
     """P2 driven to 18 rad/s in 5 s (1100 + 300 sin 3t N m) against eight welded segments:
-    the one body is off by 1.5e-3 m at 5 s; with stiffening, the 50 kg tip's foreshortening
-    in the inertia brings it to 1.1e-3 m (the stiffness of the tension itself changes the
-    tip by 1 %: the gap is in the phase, the tip's inertia)."""
+    the one body is off by 6.0e-4 m at 3 s and 1.5e-3 m at 5 s; with stiffening, the 50 kg
+    tip moving with its foreshortening brings it to 6.4e-5 and 1.5e-4 m (seen; bounds 1.3
+    times that)."""
     from benchmarks.frames import segmented
     def spin(text, stiff):
         text = text.replace("offset = 1000.0", "offset = 1100.0")
@@ -452,11 +488,12 @@ def test_the_pendulum_spun_over_the_top_against_the_chain(tmp_path):
         path = tmp_path / f"{name}.toml"
         path.write_text(text)
         runs[name] = simulate(load_scene(path))
-    gap = {k: np.hypot(runs[k].values["tip_x"] - runs["chain"].values["tip_x"],
-                       runs[k].values["tip_y"] - runs["chain"].values["tip_y"]).max()
-           for k in ("linear", "stiffening")}
-    assert 1.3e-3 < gap["linear"] < 1.7e-3
-    assert gap["stiffening"] < 0.8 * gap["linear"]
+    t = runs["chain"].t
+    gap = {k: [np.hypot(runs[k].values["tip_x"] - runs["chain"].values["tip_x"],
+                        runs[k].values["tip_y"] - runs["chain"].values["tip_y"])[t <= s].max()
+               for s in (3.0, 5.0)] for k in ("linear", "stiffening")}
+    assert 5e-4 < gap["linear"][0] < 7e-4 and 1.3e-3 < gap["linear"][1] < 1.7e-3
+    assert gap["stiffening"][0] < 8.5e-5 and gap["stiffening"][1] < 2e-4
 
 
 BEAM_COLUMN = f"""

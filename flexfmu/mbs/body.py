@@ -17,6 +17,12 @@ Equations of motion: Kirchhoff's equations for the frame and Lagrange's for a
     d/dt(dT/dvb) + omega x dT/dvb = Fb
     d/dt(dT/domega) + omega x dT/domega + vb x dT/dvb = Mb_O
     d/dt(dT/da_dot) - dT/da = Qa - K a - D a_dot
+
+A point mass lumped with its node's foreshortening (:class:`~flexfmu.modal.reduced_body.
+NodeMass`, with stiffening) moves at vb + omega x p + (dp/da) a_dot = G w, G = [A^T,
+-skew(p), dp/da] in body axes; it adds m G^T G to M and m G^T c to h, with c =
+omega x (omega x p) + 2 omega x (dp/da a_dot) + (d/dt dp/da) a_dot, less the same of its
+linear kinematics, which the invariants hold.
 """
 
 from __future__ import annotations
@@ -29,7 +35,7 @@ import scipy.linalg as sla
 from ..modal.invariants import Invariants
 from ..modal.reduced_body import ReducedBody
 from ..modal.stiffening import PAIRS
-from .rotations import cross
+from .rotations import cross, skew
 
 
 @dataclass(frozen=True, eq=False)
@@ -114,12 +120,43 @@ class BodyModel:
         Mwa = inv.rotation_coupling + (a @ self._D).reshape(3, m)
         return Mvw, J, Mwa, self._B + quadratic
 
+    @property
+    def node_masses(self) -> tuple:
+        """The point masses lumped with their nodes' foreshortening (with stiffening)."""
+        return self.reduced.node_masses if self.reduced is not None else ()
+
+    def _node_mass_maps(self, nm, A, a, w=None):
+        """(G, c) of a NodeMass at its second-order and at its linear position: the body-axes
+        velocity map (3, n_dof) and, given w, the velocity-product acceleration c (3,)."""
+        om = np.zeros(3) if self.grounded or w is None else w[3:6]
+        ad = None if w is None else w[-self.n_modes:]
+        out = []
+        for p, dp, rate in ((nm.position(a), nm.jacobian(a), True),
+                            (nm.point + nm.phi @ a, nm.phi, False)):
+            G = dp if self.grounded else np.hstack([A.T, -skew(p), dp])
+            c = None
+            if w is not None:
+                v = dp @ ad
+                c = cross(om, cross(om, p)) + 2 * cross(om, v)
+                if rate:
+                    c = c - (nm.H @ ad) @ ad                 # (d/dt dp/da) a_dot
+            out.append((G, c))
+        return out
+
+    def _node_mass_matrix(self, A, a) -> np.ndarray:
+        """The node masses' m (G^T G - G0^T G0), (n_dof, n_dof)."""
+        extra = np.zeros((self.n_dof, self.n_dof))
+        for nm in self.node_masses:
+            (G, _), (G0, _) = self._node_mass_maps(nm, A, a)
+            extra += nm.mass * (G.T @ G - G0.T @ G0)
+        return extra
+
     def mass_matrix(self, A: np.ndarray, a: np.ndarray, blocks=None) -> np.ndarray:
         """Mass matrix (n_dof, n_dof) for the velocities w = [r_dot, omega, a_dot];
         ``blocks``: those of :meth:`blocks` at a, if already at hand."""
         m = self.n_modes
         if self.grounded:
-            return np.eye(m)
+            return np.eye(m) + self._node_mass_matrix(A, a)
         if self._constant_mass is not None:
             return self._constant_mass
         Mvw, J, Mwa, _ = self.blocks(a) if blocks is None else blocks
@@ -132,14 +169,18 @@ class BodyModel:
         M[range(6, 6 + m), range(6, 6 + m)] = 1.0
         M[3:, :3] = M[:3, 3:].T
         M[6:, 3:6] = Mwa.T
-        return M
+        return M + self._node_mass_matrix(A, a) if self.node_masses else M
 
     def inertia_forces(self, A: np.ndarray, a: np.ndarray, w: np.ndarray,
                        blocks=None) -> np.ndarray:
         """Quadratic velocity terms h (n_dof,) with M w_dot + h = generalized forces."""
         m = self.n_modes
+        extra = np.zeros(self.n_dof)
+        for nm in self.node_masses:
+            (G, c), (G0, c0) = self._node_mass_maps(nm, A, a, w)
+            extra += nm.mass * (G.T @ c - G0.T @ c0)
         if self.grounded:
-            return np.zeros(m)
+            return extra
         if self._constant_mass is not None:           # Euler's equations: omega x J omega
             om = w[3:6]
             return np.concatenate([np.zeros(3), cross(om, self.inv.inertia @ om)])
@@ -159,7 +200,7 @@ class BodyModel:
         h[3:6] = (-Mvw.T @ cross(om, vb) + Mvw_dot.T @ vb + J_dot @ om + Mwa_dot @ ad
                   + cross(om, p_w) + cross(vb, p_v_rot))
         h[6:] = -St.T @ cross(om, vb) + Mwa_dot.T @ om - dT_da
-        return h
+        return h + extra
 
     def natural_modes(self):
         """Undamped natural frequencies [Hz] of the body on its own (free-floating, or on
@@ -195,16 +236,22 @@ class BodyModel:
         if self._constant_mass is not None:
             return np.concatenate([self.inv.mass * g, np.zeros(3)])
         gb = A.T @ g
+        extra = np.zeros(self.n_dof)
+        for nm in self.node_masses:
+            (G, _), (G0, _) = self._node_mass_maps(nm, A, a)
+            extra += nm.mass * (G - G0).T @ gb
         if self.grounded:
-            return self.inv.translation_coupling.T @ gb
+            return self.inv.translation_coupling.T @ gb + extra
         f = np.empty(6 + m)
         f[:3] = self.inv.mass * g
         f[3:6] = cross(self.first_moment(a), gb)
         f[6:] = self.inv.translation_coupling.T @ gb
-        return f
+        return f + extra
 
     def gravity_potential(self, r, A, a, g) -> float:
-        return -float(g @ (self.inv.mass * r + A @ self.first_moment(a)))
+        foreshortening = sum(nm.mass * (nm.position(a) - nm.point - nm.phi @ a)
+                             for nm in self.node_masses)
+        return -float(g @ (self.inv.mass * r + A @ (self.first_moment(a) + foreshortening)))
 
     def stiffening_forces(self, A, a, w, w_dot, g) -> np.ndarray:
         """-(sum_c s_c G_c) a (m,): the first-order geometric stiffening of the reduced

@@ -10,11 +10,13 @@ same span: V solves the reduced eigenproblem diag(omega^2) V = (I + P) V Lambda,
 modal quantity is written in the coordinates q = V q'. The span, and with it the kinematics,
 is unchanged.
 
-Its d'Alembert force joins the body's load cases at the node (see :mod:`.stiffening`), and
-with stiffening the mass moves with the node's foreshortening (second order in q, in its
-inertia). Against the same rigid body held by a weld constraint, the one difference is that the
-lumped inertia J_p keeps its body-axes orientation instead of turning with the node's
-elastic rotation: a term of order |Psi_k q| |J_p| in the energy.
+Its d'Alembert force joins the body's load cases at the node (see :mod:`.stiffening`). With
+stiffening the mass moves with the node to second order instead, foreshortening included
+(:class:`NodeMass`): the virtual work of its inertia and weight on the foreshortening is
+then its stiffening, so it adds no load cases. Against the same rigid body held by a weld
+constraint, the one difference is that the lumped inertia J_p keeps its body-axes
+orientation instead of turning with the node's elastic rotation: a term of order
+|Psi_k q| |J_p| in the energy.
 """
 
 from __future__ import annotations
@@ -29,8 +31,7 @@ import scipy.sparse as sp
 
 from ..fe.model import FEModel
 from .invariants import Invariants, inertia_invariants
-from .reduced_body import ReducedBody
-from .stiffening import foreshortening_inertia
+from .reduced_body import NodeMass, ReducedBody
 
 
 def point_invariants(coords: np.ndarray, modes: np.ndarray, mass: float,
@@ -69,8 +70,8 @@ def lump_point_mass(body: ReducedBody, node: int, mass: float, inertia: np.ndarr
                     stiffening: bool = False) -> ReducedBody:
     """``body`` with a point mass [kg] and inertia (3, 3) [kg m^2, body axes] on node index
     ``node``, in re-orthonormalised modal coordinates. Where the body has stiffening terms at
-    the node the mass adds its load cases to them; with ``stiffening`` it also moves with
-    the node's foreshortening."""
+    the node, the mass adds its load cases to them; with ``stiffening`` it moves with the
+    node's foreshortening instead (a :class:`NodeMass` of the body)."""
     inertia = np.asarray(inertia, float)
     phi, psi = body.modes_t[node], body.modes_r[node]           # (3, m)
     modal_mass = np.eye(body.n_modes) + mass * phi.T @ phi + psi.T @ inertia @ psi
@@ -83,11 +84,11 @@ def lump_point_mass(body: ReducedBody, node: int, mass: float, inertia: np.ndarr
         warnings.warn(f"{body.name}: the {mass:g} kg lumped at node {body.node_ids[node]} "
                       "adds no geometric stiffening: only interface nodes carry it",
                       stacklevel=2)
-    if H is not None:           # the mass stresses the body (what the stiffening reads)
-        terms = terms.with_point_mass(H, body.coords[node], mass)
+    node_masses = body.node_masses
     if stiffening and H is not None:
-        point = dataclasses.replace(point, inertia_qq=point.inertia_qq
-                                    + foreshortening_inertia(body.coords[node], mass, H))
+        node_masses += (NodeMass(mass, body.coords[node], phi, H),)
+    elif H is not None:         # the mass stresses the body (what the stiffening reads)
+        terms = terms.with_point_mass(H, body.coords[node], mass)
     inv = add_invariants(body.invariants, point)
     stiffening_terms = terms.in_basis(V) if terms is not None else None
     digest = hashlib.sha256(f"{body.source_hash} lumped {node} {mass!r} ".encode()
@@ -97,4 +98,7 @@ def lump_point_mass(body: ReducedBody, node: int, mass: float, inertia: np.ndarr
         damping=V.T @ body.damping @ V, modes_t=body.modes_t @ V, modes_r=body.modes_r @ V,
         invariants=change_modal_basis(inv, V),
         stress={k: (v if k.endswith("_centres") else v @ V) for k, v in body.stress.items()},
-        stiffening=stiffening_terms)
+        stiffening=stiffening_terms,
+        node_masses=tuple(dataclasses.replace(nm, phi=nm.phi @ V,
+                                              H=np.einsum("jk,ajl,lm->akm", V, nm.H, V))
+                          for nm in node_masses))

@@ -56,6 +56,30 @@ class Reduction:
 
 
 @dataclass(frozen=True, eq=False)
+class NodeMass:
+    """A point mass lumped at a node that moves with it to second order, its foreshortening
+    included: at p(q) = x + Phi q + u2(q), u2_i = -q^T H_i q / 2, in body axes, with
+    dp/dq = Phi - (H q) (Schwertassek & Wallrapp, sec. 6.4: phi of order 1). The body's
+    invariants hold its linear kinematics, p0 = x + Phi q; the body adds the difference.
+
+    mass [kg]; point x (3,) [m]; phi (3, m) [m]; H (3, m, m) [1/m]
+    """
+
+    mass: float
+    point: np.ndarray
+    phi: np.ndarray
+    H: np.ndarray
+
+    def position(self, q: np.ndarray) -> np.ndarray:
+        """p(q) (3,) [m], body axes."""
+        return self.point + self.phi @ q - 0.5 * np.einsum("ikl,k,l->i", self.H, q, q)
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """dp/dq (3, m)."""
+        return self.phi - self.H @ q
+
+
+@dataclass(frozen=True, eq=False)
 class ReducedBody:
     """A flexible body reduced to m M-orthonormal modes (modal mass = identity).
 
@@ -73,6 +97,8 @@ class ReducedBody:
     invariants : Invariants
     stress : dict name -> array, modal stress shapes per element group (see the groups)
     stiffening : the first-order geometric stiffening terms (:mod:`.stiffening`), or None
+    node_masses : point masses lumped with their nodes' foreshortening (:class:`NodeMass`;
+        with stiffening)
     """
 
     name: str
@@ -90,6 +116,7 @@ class ReducedBody:
     invariants: Invariants
     stress: dict
     stiffening: Stiffening | None = None
+    node_masses: tuple = ()
 
     @property
     def n_modes(self) -> int:

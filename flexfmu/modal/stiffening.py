@@ -88,27 +88,13 @@ class Stiffening:
     def with_point_mass(self, H: np.ndarray, point: np.ndarray, mass: float) -> "Stiffening":
         """The terms with a point mass [kg] at ``point`` (3,) on a node with terms ``H``:
         its d'Alembert force -m v_c(point) per unit s_c of the frame's acceleration and
-        angular acceleration acts at the node. Its centrifugal force is left to the kinetic
-        energy, which holds it once the mass moves with the node's foreshortening
-        (:func:`foreshortening_inertia`)."""
+        angular acceleration acts at the node (what the stiffening-need check weighs; a run
+        with stiffening moves the mass with the node's foreshortening instead,
+        :class:`~flexfmu.modal.reduced_body.NodeMass`, which carries all its cases)."""
         fields = case_fields(np.asarray(point, float)[None, :])[:6, 0, :]    # (6, 3)
         added = np.zeros_like(self.inertial)
         added[:6] = -mass * np.einsum("ci,ikl->ckl", fields, H)
         return Stiffening(self.inertial + added, self.nodal, self.nodes)
-
-
-def foreshortening_inertia(point: np.ndarray, mass: float, H: np.ndarray) -> np.ndarray:
-    """The second-order inertia C (m, m, 3, 3) of a point mass [kg] at ``point`` (3,) on a
-    node that foreshortens by u2_i = -q^T H_i q / 2: its inertia about the body origin gains
-    m [2 (x . u2) I - x u2^T - u2 x^T], so J(q) = ... + sum_kl q_k q_l C_kl. Through
-    dT/dq = omega^T dJ/dq omega / 2 this is the mass's centrifugal stiffening, exactly the
-    d'Alembert-force case it replaces; and the mass's inertia follows the foreshortening
-    (a spinning pendulum's tip comes in as its beam bends)."""
-    x = np.asarray(point, float)
-    Hv = H.transpose(1, 2, 0)                                  # (m, m, 3): the vector H_kl
-    xh = Hv @ x                                                # (m, m)
-    outer = x[None, None, :, None] * Hv[:, :, None, :] + Hv[:, :, :, None] * x[None, None, None, :]
-    return -0.5 * mass * (2 * xh[:, :, None, None] * np.eye(3) - outer)
 
 
 def stiffening_terms(model: FEModel, modes: np.ndarray, reference: int | None,

@@ -21,7 +21,7 @@ from ..mbs.joints import JointKind
 from .compile import choose_method
 
 MAGIC = b"FXPLANT\0"
-VERSION = 2
+VERSION = 3
 F64, I64, BYTES = 1, 2, 3
 NAME_SIZE = 24
 MAX_ITERATIONS = 30          # GeneralizedAlpha's default
@@ -128,13 +128,15 @@ def plant_image(plant) -> bytes:
     system, scene, solver = plant.system, plant.scene, plant.scene.solver
     inputs, sensors = list(plant.inputs), list(plant.sensor_plans)
     signals = _Signals(inputs)
-    body_i, body_f = [], []
+    body_i, body_f, node_mass_f = [], [], []
     for body in system.bodies:
         inv, m = body.inv, body.n_modes
-        body_i += [int(body.grounded), m]
+        body_i += [int(body.grounded), m, len(body.node_masses)]
         body_f += [np.atleast_1d(inv.mass), inv.first_moment, inv.translation_rotation,
                    inv.inertia, inv.translation_coupling, inv.rotation_coupling,
                    *body.mode_sum_tables(), body.stiffness, body.damping]
+        node_mass_f += [[nm.mass, *nm.point, *nm.phi.ravel(), *nm.H.ravel()]
+                        for nm in body.node_masses]
     marker_i, marker_f = [], []
     for mk in system.markers:
         marker_i += [mk.body, int(mk.node is not None)]
@@ -207,6 +209,7 @@ def plant_image(plant) -> bytes:
         "solver": [solver.step, solver.rho_inf, solver.newton_tol, solver.tolerance or 0.0],
         "gravity": np.asarray(system.gravity, float),
         "body_i": np.array(body_i, np.int64), "body_f": flat(body_f),
+        "node_mass_f": flat(node_mass_f),
         "stiffening": flat([b.reduced.stiffening.inertial for b in system.bodies
                             if system.stiffening and b.n_modes]),
         "stress_i": np.array(stress_i, np.int64), "stress_f": flat(stress_f),

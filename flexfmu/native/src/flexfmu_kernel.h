@@ -25,7 +25,7 @@ extern "C" {
 #define FX_API __attribute__((visibility("default")))
 #endif
 
-#define FX_IMAGE_VERSION 2
+#define FX_IMAGE_VERSION 3
 
 typedef enum {
     FX_OK = 0,

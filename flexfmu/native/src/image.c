@@ -163,6 +163,7 @@ static fx_status parse_records(reader *r, const unsigned char *data, size_t size
 
 /* Body floats: mass, S0, A0, J0, St, Sr, Aq, Bq, Cq, Dq, K, D: 22 + 25 m + 13 m^2. */
 static uint64_t body_floats(uint64_t m) { return 22 + 25 * m + 13 * m * m; }
+static uint64_t node_mass_floats(uint64_t m) { return 4 + 3 * m + 3 * m * m; }
 
 static char **split_names(reader *r, const record *rec, int count)
 {
@@ -250,19 +251,23 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
     p->gravity_on = gravity[0] != 0 || gravity[1] != 0 || gravity[2] != 0;
 
     /* bodies */
-    const int64_t *body_i = ints(r, "body_i", 2 * (uint64_t)p->n_bodies);
+    const int64_t *body_i = ints(r, "body_i", 3 * (uint64_t)p->n_bodies);
     if (!body_i) goto fail;
     p->bodies = calloc((size_t)p->n_bodies + 1, sizeof *p->bodies);
     if (!p->bodies) goto memory;
-    uint64_t nf = 0;
+    uint64_t nf = 0, nn = 0;
     int offset = 0, modes = 0;
     for (int b = 0; b < p->n_bodies; ++b) {
-        if (!in_range(r, "body grounded flag", body_i[2 * b], 0, 2) ||
-            !in_range(r, "body mode count", body_i[2 * b + 1], 0, MAX_MODES))
+        const int64_t *v = body_i + 3 * b;
+        if (!in_range(r, "body grounded flag", v[0], 0, 2) ||
+            !in_range(r, "body mode count", v[1], 0, MAX_MODES) ||
+            !in_range(r, "body node mass count", v[2], 0, v[1] ? MAX_MODES + 1 : 1))
             goto fail;
         fx_body *body = &p->bodies[b];
-        body->grounded = (int)body_i[2 * b];
-        body->n_modes = (int)body_i[2 * b + 1];
+        body->grounded = (int)v[0];
+        body->n_modes = (int)v[1];
+        body->n_node_masses = (int)v[2];
+        nn += (uint64_t)v[2] * node_mass_floats((uint64_t)v[1]);
         body->n_dof = body->n_modes + (body->grounded ? 0 : 6);
         body->offset = offset;
         body->mode_offset = modes;
@@ -315,6 +320,17 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
         for (int k = 0; k < 3; ++k) zero &= body->S0[k] == 0;
         for (int k = 0; k < 9; ++k) zero &= body->A0[k] == 0;
         body->at_centre = m == 0 && !body->grounded && zero;
+    }
+    const double *node_f = floats(r, "node_mass_f", nn);
+    if (!node_f) goto fail;
+    for (int b = 0; b < p->n_bodies; ++b) { /* NodeMass records, in body order */
+        fx_body *body = &p->bodies[b];
+        body->node_masses = node_f;
+        for (int k = 0; k < body->n_node_masses; ++k, node_f += node_mass_floats(body->n_modes))
+            if (!(node_f[0] > 0)) {
+                bad(r, "body %d: node mass %d is not positive", b, k);
+                goto fail;
+            }
     }
     if (p->stiffening) { /* G (12, m, m) of every flexible body, in body order */
         uint64_t ng = 0;

@@ -54,10 +54,11 @@ void fx_instance_free(fx_instance *in)
             free(in->ms[k].Ju);
         }
     free(in->ms);
-    double *buffers[] = {in->inputs, in->M,     in->f,     in->phi_all,  in->J_all,  in->phi,
-                         in->J,      in->Meval, in->Jeval, in->Jplus,    in->Jminus, in->res,
-                         in->rhs,    in->rhs0,  in->dq,    in->acc_part, in->dqh,    in->qtmp,
-                         in->Jtmp,   in->vtmp,  in->vtmp2, in->Kstiff,   in->Kdamp,  in->E};
+    double *buffers[] = {in->inputs,   in->M,      in->f,     in->phi_all, in->J_all,
+                         in->phi,      in->J,      in->Meval, in->Jeval,   in->Jplus,
+                         in->Jminus,   in->res,    in->rhs,   in->rhs0,    in->dq,
+                         in->acc_part, in->dqh,    in->qtmp,  in->Jtmp,    in->vtmp,
+                         in->vtmp2,    in->Kstiff, in->Kdamp, in->E,       in->ntmp};
     for (size_t k = 0; k < sizeof buffers / sizeof *buffers; ++k) free(buffers[k]);
     fx_saddle_free(&in->iteration);
     fx_saddle_free(&in->index1);
@@ -135,6 +136,7 @@ fx_status fx_instance_new(const fx_plant *p, fx_instance **out, char *message, s
                    {&in->Jtmp, 3 * n},
                    {&in->vtmp, 3 * (size_t)max_m},
                    {&in->vtmp2, 15 * (size_t)max_m},
+                   {&in->ntmp, 6 * (size_t)n + 6 * (size_t)max_m},
                    {&in->Kstiff, n},
                    {&in->Kdamp, n * n},
                    {&in->E, n * n}};
@@ -272,6 +274,12 @@ static double energy(fx_instance *in, int component)
         for (int i = 0; i < 3; ++i) {
             S[i] = B->S0[i];
             for (int l = 0; l < m; ++l) S[i] += B->St[i * m + l] * a[l];
+        }
+        const double *rec = B->node_masses; /* and the node masses' foreshortening */
+        for (int k = 0; k < B->n_node_masses; ++k, rec += 4 + 3 * m + 3 * m * m) {
+            double u2[3], global[3];
+            fx_foreshortening(p, q, b, rec + 4 + 3 * m, u2, global);
+            for (int i = 0; i < 3; ++i) S[i] += rec[0] * u2[i];
         }
         for (int i = 0; i < 3; ++i)
             gravity -= g[i] * (B->mass * r[i] + A[i * 3] * S[0] + A[i * 3 + 1] * S[1] +

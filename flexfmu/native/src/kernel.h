@@ -26,6 +26,8 @@ typedef struct {
     const double *Dq;           /* (m, 3 m): rotation_coupling_q */
     const double *K, *D;        /* modal stiffness (m,) and damping (m, m) */
     const double *G;            /* (12, m, m) geometric stiffening per unit load case, or NULL */
+    int n_node_masses;          /* point masses moving with their nodes' foreshortening */
+    const double *node_masses;  /* each: mass, x (3,), phi (3, m), H (3, m, m) (NodeMass) */
 } fx_body;
 
 typedef struct {
@@ -176,6 +178,7 @@ struct fx_instance {
     double *dq, *acc_part, *dqh, *qtmp;
     double *Jtmp;           /* 3 n */
     double *vtmp, *vtmp2;   /* per-body blocks: 3 m and 15 m */
+    double *ntmp;           /* a node mass's two velocity maps and rates: 6 n_dof + 6 m */
     double *Kstiff, *Kdamp; /* modal stiffness (n,) and damping (n, n) on the modal rows */
 };
 

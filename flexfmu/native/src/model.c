@@ -504,6 +504,102 @@ void fx_load_forces(fx_instance *in, const double *w, double t, const double *in
     }
 }
 
+/* The NodeMass records of body b (flexfmu/modal/reduced_body.py): each point mass's
+ * second-order kinematics less the linear ones its invariants hold
+ * (BodyModel._node_mass_maps): with G = [A^T, -skew(p), dp/da] at p = x + phi a + u2 and G0
+ * the same at x + phi a, M += m (G^T G - G0^T G0), f -= m (G^T c - G0^T c0) and
+ * f += m (G - G0)^T A^T g; c = omega x (omega x p) + 2 omega x (dp/da a_dot) - (H a_dot) a_dot,
+ * c0 = omega x (omega x p0) + 2 omega x (phi a_dot). w NULL: M alone. */
+static void node_mass_terms(fx_instance *in, int b, const double *q, const double *w, double *M,
+                            double *f)
+{
+    const fx_plant *p = in->plant;
+    const fx_body *B = &p->bodies[b];
+    int n = p->n, m = B->n_modes, nd = B->n_dof, o = B->offset, r0 = nd - m;
+    const double *qb = body_q(p, q, b), *A = qb + 3, *a = qb + 12;
+    const double *om = w && !B->grounded ? w + o + 3 : NULL, *ad = w ? w + o + r0 : NULL;
+    double *G = in->ntmp, *G0 = G + 3 * nd, *dp = G0 + 3 * nd, *Had = dp + 3 * m;
+    const double *rec = B->node_masses;
+    for (int k = 0; k < B->n_node_masses; ++k, rec += 4 + 3 * m + 3 * m * m) {
+        double mass = rec[0], p2[3], p1[3], c[3] = {0, 0, 0}, c0[3] = {0, 0, 0};
+        const double *x = rec + 1, *phi = rec + 4, *H = phi + 3 * m;
+        for (int i = 0; i < 3; ++i) { /* dp/da = phi - H a; p1 = x + phi a; p2 = p1 + u2 */
+            double u2 = 0;
+            p1[i] = x[i];
+            for (int l = 0; l < m; ++l) {
+                double ha = 0, hd = 0;
+                for (int j = 0; j < m; ++j) {
+                    ha += H[((size_t)i * m + l) * m + j] * a[j];
+                    if (ad) hd += H[((size_t)i * m + l) * m + j] * ad[j];
+                }
+                dp[i * m + l] = phi[i * m + l] - ha;
+                Had[i * m + l] = hd;
+                p1[i] += phi[i * m + l] * a[l];
+                u2 -= 0.5 * a[l] * ha;
+            }
+            p2[i] = p1[i] + u2;
+        }
+        memset(G, 0, 6 * (size_t)nd * sizeof(double));
+        for (int i = 0; i < 3; ++i) {
+            if (!B->grounded) {
+                for (int j = 0; j < 3; ++j) G[i * nd + j] = G0[i * nd + j] = A[j * 3 + i];
+            }
+            for (int l = 0; l < m; ++l) {
+                G[i * nd + r0 + l] = dp[i * m + l];
+                G0[i * nd + r0 + l] = phi[i * m + l];
+            }
+        }
+        if (!B->grounded) { /* -skew(p) */
+            double S[9], S0[9];
+            fx_skew(p2, S);
+            fx_skew(p1, S0);
+            for (int i = 0; i < 3; ++i)
+                for (int j = 0; j < 3; ++j) {
+                    G[i * nd + 3 + j] = -S[i * 3 + j];
+                    G0[i * nd + 3 + j] = -S0[i * 3 + j];
+                }
+        }
+        for (int i = 0; i < nd; ++i)
+            for (int j = 0; j < nd; ++j) {
+                double s = 0;
+                for (int r = 0; r < 3; ++r)
+                    s += G[r * nd + i] * G[r * nd + j] - G0[r * nd + i] * G0[r * nd + j];
+                M[(size_t)(o + i) * n + o + j] += mass * s;
+            }
+        if (!w) continue;
+        double v[3] = {0, 0, 0}, v0[3] = {0, 0, 0}, t[3], t0[3], gb[3] = {0, 0, 0};
+        for (int i = 0; i < 3; ++i)
+            for (int l = 0; l < m; ++l) {
+                v[i] += dp[i * m + l] * ad[l];
+                v0[i] += phi[i * m + l] * ad[l];
+                c[i] -= Had[i * m + l] * ad[l];
+            }
+        if (om) { /* omega x (omega x p + 2 v) */
+            double e[3], e0[3];
+            fx_cross(om, p2, t);
+            fx_cross(om, p1, t0);
+            for (int i = 0; i < 3; ++i) {
+                t[i] += 2 * v[i];
+                t0[i] += 2 * v0[i];
+            }
+            fx_cross(om, t, e);
+            fx_cross(om, t0, e0);
+            for (int i = 0; i < 3; ++i) {
+                c[i] += e[i];
+                c0[i] += e0[i];
+            }
+        }
+        if (p->gravity_on) fx_mat3_tvec(A, p->gravity, gb);
+        for (int i = 0; i < nd; ++i) {
+            double s = 0;
+            for (int r = 0; r < 3; ++r)
+                s += -(G[r * nd + i] * c[r] - G0[r * nd + i] * c0[r]) +
+                     (G[r * nd + i] - G0[r * nd + i]) * gb[r];
+            f[o + i] += mass * s;
+        }
+    }
+}
+
 /* System.mass_and_forces: M (n, n) and Q - h (n,) (f NULL: M alone); marker states current. */
 void fx_mass_and_forces(fx_instance *in, const double *q, const double *w, double t,
                         const double *inputs, double *M, double *f)
@@ -511,7 +607,10 @@ void fx_mass_and_forces(fx_instance *in, const double *q, const double *w, doubl
     const fx_plant *p = in->plant;
     memset(M, 0, (size_t)p->n * p->n * sizeof(double));
     if (f) memset(f, 0, (size_t)p->n * sizeof(double));
-    for (int b = 0; b < p->n_bodies; ++b) body_terms(in, b, q, f ? w : NULL, M, f);
+    for (int b = 0; b < p->n_bodies; ++b) {
+        body_terms(in, b, q, f ? w : NULL, M, f);
+        if (p->bodies[b].n_node_masses) node_mass_terms(in, b, q, f ? w : NULL, M, f);
+    }
     if (f) fx_load_forces(in, w, t, inputs, f);
 }
 
