@@ -444,6 +444,21 @@ def test_a_node_mass_less_its_linear_part_is_the_point_the_invariants_hold():
     assert np.abs(h - nm.mass * G0.T @ c0).max() < 1e-12 * np.abs(h).max()
 
 
+def test_a_node_mass_keeps_the_mass_matrix_positive_at_any_deflection():
+    """M = the beam's own + m G^T G at the tip: positive definite however far the tip
+    deflects (here 0.3 m on the 2 m beam held at its root), as a kinetic energy must be
+    (seen: its smallest eigenvalue 1.3e-7 of its largest, far above round-off)."""
+    body, tip = lumped_tip(True)
+    model = BodyModel.flexible(body)
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        q = rng.standard_normal(body.n_modes)
+        q *= 0.3 / np.linalg.norm(body.modes_t[tip] @ q)
+        M = model.mass_matrix(expm_so3(rng.standard_normal(3)), q)
+        eig = np.linalg.eigvalsh(M)
+        assert eig.min() > 1e-9 * eig.max()
+
+
 def test_a_node_mass_carries_the_load_cases_it_replaces():
     """Lumped with stiffening, the tip moves with its foreshortening: to first order in q the
     modal force of its inertia and weight on dp/dq = Phi - H q is the stiffening of its
