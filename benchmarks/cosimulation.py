@@ -3,7 +3,8 @@ through the FMU with fmpy and through a C host, against the in-process loop, for
 native kernel and the Python path, in one run. With ``--feedthrough`` (Reference-FMUs'
 Feedthrough.fmu, a C FMU that does no work) the same 10,000 get/set/doStep calls in fmpy
 give the floor of the FMI layer. Also: the time from fmi2Instantiate to the end of the
-first step.
+first step, and the compiled floor of a step, a 21 x 21 LU with solve in C
+(``benchmarks/lu_floor.c``), against which the C host's time per step is given.
 
     python -m benchmarks.cosimulation [--out benchmarks/results] [--end 10] [--feedthrough FMU]
 """
@@ -103,6 +104,16 @@ def c_host(unzipped: str, end: float, folder: Path) -> float:
     return min(loops)
 
 
+def lu_floor(folder: Path) -> tuple[float, float]:
+    """Seconds per 21 x 21 LU with solve, and per solve with the factors reused, in C."""
+    compiler = shutil.which("cc") or shutil.which("gcc")
+    program = folder / "lu_floor"
+    subprocess.run([compiler, "-std=c99", "-O2", str(ROOT / "benchmarks" / "lu_floor.c"), "-o",
+                    str(program), "-lm"], check=True)
+    words = subprocess.run([str(program)], check=True, capture_output=True, text=True).stdout.split()
+    return float(words[1]), float(words[3])
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
@@ -135,6 +146,10 @@ def main(argv=None):
             if runtime == "native":
                 rows.append(("fmu_native_c_host", c_host(unzipped, args.end, tmp),
                              "PID in C; instantiation to free, as the host times it"))
+        factor_solve, solve = lu_floor(tmp)
+        rows.append(("lu_solve_21_floor", factor_solve, "one 21 x 21 LU with solve in C "
+                     "(benchmarks/lu_floor.c)"))
+        rows.append(("solve_21_floor", solve, "one solve with the factors reused"))
         coarse = scenario_with_modes("pendulum_free.toml", MODELS[COARSE], tmp)
         fmu = build_fmu(coarse, tmp / "coarse.fmu")
         rows.append(("fmu_native_c_host_3_modes",
@@ -152,10 +167,14 @@ def main(argv=None):
         w.writerow(["quantity", "seconds", "note"])
         w.writerows(rows)
     seconds = {r[0]: r[1] for r in rows}
-    lines = [f"{r[0]:26s} {r[1]:.4f} s  ({r[2]})" for r in rows]
+    lines = [f"{r[0]:26s} {r[1]:.4g} s  ({r[2]})" for r in rows]
     lines.append(f"native against Python: in-process "
                  f"{seconds['in_process_python'] / seconds['in_process_native']:.0f}x, through "
                  f"the FMU in fmpy {seconds['fmu_python_fmpy'] / seconds['fmu_native_fmpy']:.0f}x")
+    steps = round(args.end / 1e-3)
+    lines.append(f"C host: {seconds['fmu_native_c_host'] / steps * 1e6:.2f} us per 1 ms step, "
+                 f"{seconds['fmu_native_c_host'] / steps / seconds['lu_solve_21_floor']:.2f} "
+                 "times one 21 x 21 LU with solve")
     (args.out / "cosimulation_P3.txt").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     print(f"wrote {path}")
