@@ -507,6 +507,21 @@ def test_inconsistent_stiffening_images_are_refused(tmp_path, record, change, me
         NativePlant(corrupt(image, record, change))
 
 
+@pytest.mark.parametrize("record, change, message", [
+    ("node_mass_f", _set(0, 0.0), "body 0: node mass 0 is not positive"),
+    ("node_mass_f", lambda a: a[:-1], "record node_mass_f holds"),
+    ("body_i", _set(2, 2), "record node_mass_f holds"),
+    ("body_i", _set(2, -1), "body node mass count = -1 is outside"),
+], ids=["mass", "short", "count", "negative count"])
+def test_damaged_node_masses_are_refused(record, change, message):
+    """P2 with stiffening, whose 50 kg tip moves with its foreshortening (a node mass)."""
+    scene = load_scene(SCENARIOS / "pendulum_torque.toml")
+    image = plant_image(build_plant(with_solver(scene, stiffening=True)))
+    assert decode(image)["body_i"][2] == 1
+    with pytest.raises(InputError, match=message):
+        NativePlant(corrupt(image, record, change))
+
+
 @pytest.mark.parametrize("change, message", [
     (lambda a: a[:-1], "not 6 per point"),
     (_set(5, 0), "stress point 0 is not a joint's reaction or a force"),
@@ -584,6 +599,18 @@ def test_spin_up_with_stiffening_in_the_sanitized_c_host_is_clean_and_matches(sa
     scene = until(load_scene(SCENARIOS / "spinup_4.toml"), 5.0)
     table, python = sanitized_run(sanitized_host, scene, 1e-2, tmp_path)
     for column, name in ((1, "v_tip"), (2, "u_tip")):
+        peak = np.abs(python.values[name]).max()
+        assert np.abs(table[:, column] - python.values[name]).max() < PARITY * peak
+
+
+def test_a_lumped_tip_with_its_foreshortening_in_the_sanitized_c_host_is_clean_and_matches(
+        sanitized_host, tmp_path):
+    """P2 with stiffening for 1 s in C, its tip a node mass (second-order kinematics), and
+    the same tip as Python."""
+    scene = until(with_solver(load_scene(SCENARIOS / "pendulum_torque.toml"), stiffening=True),
+                  1.0)
+    table, python = sanitized_run(sanitized_host, scene, 1e-3, tmp_path)
+    for column, name in ((1, "tip_x"), (2, "tip_y")):
         peak = np.abs(python.values[name]).max()
         assert np.abs(table[:, column] - python.values[name]).max() < PARITY * peak
 
