@@ -15,7 +15,7 @@ import scipy.sparse.linalg as spla
 
 from flexfmu.errors import InputError
 from flexfmu.fe import node_at
-from flexfmu.fe.readers import read_full, with_solid_elements
+from flexfmu.fe.readers import read_full, read_matrix_market, with_solid_elements
 from flexfmu.fe.solid import GAUSS, NATURAL, assemble, assembled_stiffness, shape_gradients
 from flexfmu.modal.eigen import normal_modes
 from flexfmu.scene import load_scene
@@ -71,6 +71,18 @@ def test_the_archives_solid186_elements_give_the_full_files_stiffness(model):
     free = model.free
     diff = abs((K - model.stiffness)[free][:, free]).max() / abs(model.stiffness).max()
     assert diff < 1e-11
+
+
+def test_the_elements_serve_the_models_matrix_market_export_alike(model, tmp_path):
+    """K and M written as Matrix Market with the .mapping and NLIST files (the clamped DOFs
+    left out): the archive's elements pass the same check there, and give the pressed bar
+    the same stressed frequencies (to 1e-9)."""
+    from test_readers import write_exports
+    exported = with_solid_elements(read_matrix_market(*write_exports(model, tmp_path, "mm")),
+                                   archive(tmp_path))
+    assert exported.n_dof == model.free.size
+    assert np.allclose(pressed_frequencies_hz(exported, PRESS),
+                       pressed_frequencies_hz(model, PRESS), rtol=1e-9)
 
 
 def test_an_archive_that_is_not_the_models_is_refused(full_model, tmp_path):

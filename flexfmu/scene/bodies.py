@@ -115,13 +115,14 @@ def build_fe(t: Table, name: str, materials: dict, base: Path) -> FEModel:
         elif mesh == "ansys_full":
             model = read_full(_file(t, "file", base), nodes=_file(t, "nodes", base, required=False),
                               name=name)
-            elements = _file(t, "elements", base, required=False)
-            if elements is not None:
-                model = with_solid_elements(model, elements)
         else:
             reader = read_harwell_boeing if mesh == "harwell_boeing" else read_matrix_market
             model = reader(*(_file(t, k, base) for k in ("stiffness", "mass", "mapping", "nodes")),
                            name=name)
+        if mesh not in ("beam", "plate"):
+            elements = _file(t, "elements", base, required=False)
+            if elements is not None:
+                model = with_solid_elements(model, elements)
     t.done()
     return model
 
