@@ -16,7 +16,8 @@ import scipy.sparse.linalg as spla
 from flexfmu.errors import InputError
 from flexfmu.fe import node_at
 from flexfmu.fe.readers import read_full, read_matrix_market, with_solid_elements
-from flexfmu.fe.solid import GAUSS, NATURAL, assemble, assembled_stiffness, shape_gradients
+from flexfmu.fe.solid import (GAUSS, NATURAL, assemble, assembled_stiffness, shape_gradients,
+                              von_mises)
 from flexfmu.modal.eigen import normal_modes
 from flexfmu.scene import load_scene
 from flexfmu.sim.plant import build_plant
@@ -239,3 +240,41 @@ def test_the_imported_column_pressed_at_its_top_sways_at_the_stressed_frequency(
     assert abs(mean_frequency_hz(r.t, runs["native"]) / stressed[0] - 1) < 2e-3
     linear = simulate(replace(scene, solver=replace(scene.solver, stiffening=False)))
     assert abs(mean_frequency_hz(linear.t, linear.values["tip_x"]) / 1283.2004 - 1) < 1e-3
+
+
+def test_the_stress_of_the_pressed_column_at_mid_height_is_the_full_models(model, tmp_path):
+    """The press ramped up over 20 ms, damped (beta = 2e-5 s), without stiffening (linear
+    statics): the von Mises stress at the element centre nearest (0.25, 0.25, 2.3) is the
+    full FE model's static stress there (to round-off: the static response to a force at
+    the interface node lies in the Craig-Bampton span), which is P/A of the 1 x 1 section
+    (Saint-Venant's far field) to 0.2 %; the kernel and Python alike."""
+    path = tmp_path / "column.toml"
+    text = COLUMN.format(full=Path(examples.fullfile).as_posix(), press=PRESS)
+    ramp = f'{{ type = "table", times = [0.0, 0.02], values = [0.0, {PRESS}] }}'
+    text = text.replace(f'signal = {{ type = "constant", value = {PRESS} }}', f"signal = {ramp}")
+    text = text.replace("count = 6", "count = 6\ndamping = { beta = 2e-5 }")
+    text = text.replace('value = 100.0', 'value = 0.0')
+    text += ('\n[[sensors]]\nname = "stress"\ntype = "stress"\nbody = "column"\n'
+             'at = [0.25, 0.25, 2.3]\n')
+    text = text.replace("step = 1e-5", "step = 1e-5\nstiffening = false")
+    path.write_text(text.replace("end_time = 0.012", "end_time = 0.03"))
+    scene = load_scene(path)
+    runs = {k: simulate(replace(scene, solver=replace(scene.solver, kernel=k))).values["stress"]
+            for k in ("native", "python")}
+    assert np.abs(runs["native"] - runs["python"]).max() < 1e-9 * np.abs(runs["python"]).max()
+    (group,) = model.elements
+    centres = model.coords[group.connectivity].mean(axis=1)
+    e = int(np.argmin(np.linalg.norm(centres - [0.25, 0.25, 2.3], axis=1)))
+    top = node_at(model, [0.5, 0.5, 5.0])
+    force = np.zeros(model.n_dof)
+    force[model.dof_table[top, 2]] = -PRESS
+    free = model.free
+    u = np.zeros(model.n_dof)
+    u[free] = spla.spsolve(model.stiffness.tocsc()[free][:, free], force[free])
+    nodal = np.zeros((model.n_nodes, 6))
+    present = model.dof_table >= 0
+    nodal[present] = u[model.dof_table[present]]
+    sigma = group.stress_shapes(model.coords, nodal[group.connectivity].reshape(40, 120, 1))
+    static = von_mises(sigma["solid_stress"][e])[0]
+    assert abs(runs["native"][-1] / static - 1) < 1e-9
+    assert abs(static / PRESS - 1) < 0.005

@@ -2,9 +2,10 @@
 
 The model's stiffness and mass come from the file the body is read from (an ANSYS .full);
 this element gives what the assembled matrices cannot: the stresses of a displacement
-field and their geometric stiffness, for geometric stiffening
-(:mod:`flexfmu.modal.stiffening`). Its own stiffness is there to check that the elements
-and material describe the same model as the file (:func:`assembled_stiffness`).
+field (stress recovery at the element centres) and their geometric stiffness, for
+geometric stiffening (:mod:`flexfmu.modal.stiffening`). Its own stiffness is there to
+check that the elements and material describe the same model as the file
+(:func:`assembled_stiffness`).
 
 - Shape functions: quadratic serendipity (Zienkiewicz & Taylor, The Finite Element Method,
   vol. 1, sec. 6.5), nodes in ANSYS order: corners I J K L (bottom) and M N O P (top),
@@ -56,6 +57,7 @@ def shape_gradients(point: np.ndarray) -> np.ndarray:
 
 
 _GRADIENTS = np.stack([shape_gradients(p) for p in GAUSS])      # (8, 20, 3)
+_CENTRE = shape_gradients(np.zeros(3))[None]                      # (1, 20, 3)
 
 
 def isotropic_elasticity(E: float, nu: float) -> np.ndarray:
@@ -98,17 +100,17 @@ class SolidGroup:
         """D (6, 6) [Pa]."""
         return isotropic_elasticity(self.youngs_modulus, self.poisson_ratio)
 
-    def _gradients(self, coords):
-        """Global shape gradients (E, 8, 20, 3) [1/m] and Jacobian determinants (E, 8)
-        [m^3] at the Gauss points."""
+    def _gradients(self, coords, natural=_GRADIENTS):
+        """Global shape gradients (E, g, 20, 3) [1/m] and Jacobian determinants (E, g)
+        [m^3] at the points of ``natural`` (g, 20, 3) (default: the Gauss points)."""
         X = coords[self.connectivity]                                  # (E, 20, 3)
-        J = np.einsum("gaj,eai->egji", _GRADIENTS, X)                  # dx_i / dxi_j
+        J = np.einsum("gaj,eai->egji", natural, X)                     # dx_i / dxi_j
         det = np.linalg.det(J)
         if np.any(det <= 0.0):
             bad = int(np.argwhere(det <= 0.0)[0, 0])
             raise InputError("solid element is inverted or degenerate (Jacobian <= 0)",
                              field=f"element {bad}", value=float(det.min()))
-        return np.einsum("gaj,egij->egai", _GRADIENTS, np.linalg.inv(J)), det
+        return np.einsum("gaj,egij->egai", natural, np.linalg.inv(J)), det
 
     def _strains(self, grad, u):
         """Voigt strains (E, 8, 6, k) of nodal translations ``u`` (E, 20, 3, k)."""
@@ -124,6 +126,15 @@ class SolidGroup:
         B = self._strains(grad, np.broadcast_to(unit, (E, 20, 3, 60)))  # (E, 8, 6, 60)
         return np.einsum("egsi,st,egtj,eg->eij", B, self.elasticity, B, det,
                          optimize=True)
+
+    def stress_shapes(self, coords, u_elem):
+        """Stresses at the element centre for each displacement column: dict with
+        ``solid_stress`` (E, 6, m) [Pa], Voigt order xx yy zz xy yz xz, of the element
+        displacements ``u_elem`` (E, 120, m; six DOFs per node, translations used)."""
+        grad, _ = self._gradients(coords, _CENTRE)
+        u = u_elem.reshape(u_elem.shape[0], 20, 6, -1)[:, :, :3]
+        strain = self._strains(grad, u)[:, 0]                          # (E, 6, m)
+        return {"solid_stress": np.einsum("st,etm->esm", self.elasticity, strain)}
 
     def geometric_stiffness(self, coords, u_elem) -> np.ndarray:
         """k_ab (E, 20, 20, k) [N/m] of each column of ``u_elem`` (E, 120, k; six DOFs per
@@ -146,6 +157,14 @@ class SolidGroup:
         phi = phi_elem.reshape(E, 20, 6, -1)[:, :, :3]
         return np.einsum("eabk,eaim,ebin->kmn", self.geometric_stiffness(coords, u_elem),
                          phi, phi, optimize=True)
+
+
+def von_mises(stress: np.ndarray) -> np.ndarray:
+    """sqrt(((sx - sy)^2 + (sy - sz)^2 + (sz - sx)^2) / 2 + 3 (txy^2 + tyz^2 + txz^2)) over
+    axis -2 of (..., 6, m), Voigt order xx yy zz xy yz xz [Pa]."""
+    s = np.moveaxis(stress, -2, 0)
+    normal = ((s[0] - s[1]) ** 2 + (s[1] - s[2]) ** 2 + (s[2] - s[0]) ** 2) / 2
+    return np.sqrt(normal + 3 * (s[3] ** 2 + s[4] ** 2 + s[5] ** 2))
 
 
 def assemble(k: np.ndarray, connectivity: np.ndarray, rows: np.ndarray,

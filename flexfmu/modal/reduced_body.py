@@ -222,7 +222,7 @@ def node_vectors(model: FEModel, shapes: np.ndarray, components: slice) -> np.nd
 
 
 def stress_shapes(model: FEModel, shapes: np.ndarray) -> dict:
-    """Modal stress shapes of every element group of a built-in model, with the element
+    """Modal stress shapes of every element group that recovers stresses, with the element
     centres (``<kind>_centres``, (E, 3) [m]) that locate them."""
     out = {}
     for group in model.elements:
@@ -230,7 +230,8 @@ def stress_shapes(model: FEModel, shapes: np.ndarray) -> dict:
             continue
         conn = np.asarray(group.connectivity)
         rows = model.dof_table[conn].reshape(conn.shape[0], -1)
-        shapes_of_group = group.stress_shapes(model.coords, shapes[rows])
+        element_shapes = np.where((rows >= 0)[:, :, None], shapes[np.maximum(rows, 0)], 0.0)
+        shapes_of_group = group.stress_shapes(model.coords, element_shapes)
         if shapes_of_group:
             out.update(shapes_of_group)
             out[f"{group.kind}_centres"] = model.coords[conn].mean(axis=1)

@@ -30,7 +30,8 @@ JOINT_KINDS = {JointKind.FIXED: 0, JointKind.REVOLUTE: 1, JointKind.SPHERICAL: 2
                JointKind.PRISMATIC: 3}
 SENSOR_KINDS = {"position": 0, "velocity": 1, "displacement": 2, "node_displacement": 3,
                 "modal": 4, "joint_angle": 5, "joint_rate": 6, "input": 7, "beam_stress": 8,
-                "shell_stress": 9, "energy": 10, "reaction": 11, "acceleration": 12}
+                "shell_stress": 9, "energy": 10, "reaction": 11, "acceleration": 12,
+                "solid_stress": 13}
 ENERGY_PARTS = ("kinetic", "gravity", "elastic", "total")
 
 

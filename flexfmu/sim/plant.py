@@ -9,6 +9,7 @@ import numpy as np
 from ..errors import InputError
 from ..fe.selection import nearest_node
 from ..fe.shell import von_mises
+from ..fe.solid import von_mises as solid_von_mises
 from ..integrate.static import static_equilibrium
 from ..mbs import loads as L
 from ..mbs.assembly import assemble, remove_redundant
@@ -285,9 +286,10 @@ class SensorPlan:
     kernel. ``kind``: position, velocity, displacement (global, from ``data`` = [p0]),
     node_displacement (body axes: ``data`` = the node's shape row), modal (``index`` = mode),
     joint_angle, joint_rate (markers ``marker``, ``other``), input (``name``), beam_stress
-    (``data`` (2, 3, m)), shell_stress (``data`` (3, m)), acceleration, reaction (``index``
-    = active constraint row), energy (``name`` = component). With stiffening, position and
-    displacement sensors at an interface node add its foreshortening, body axes
+    (``data`` (2, 3, m)), shell_stress (``data`` (3, m)), solid_stress (``data`` (6, m)),
+    acceleration, reaction (``index`` = active constraint row), energy (``name`` =
+    component). With stiffening, position and displacement sensors at an interface node
+    add its foreshortening, body axes
     u2_i = -a^T H_i a / 2 with ``foreshortening`` H (3, m, m): the geometric stiffness of
     a unit force along body axis i at the node is the second-order displacement it works on
     (virtual work on the unit-force case, :mod:`flexfmu.modal.stiffening`)."""
@@ -377,6 +379,8 @@ def _evaluator(plan: SensorPlan, system: System):
         return lambda s: float(np.abs(plan.data @ s.q.a[plan.body]).sum(axis=1).max())
     if kind == "shell_stress":
         return lambda s: float(von_mises((plan.data @ s.q.a[plan.body])[:, None])[0])
+    if kind == "solid_stress":
+        return lambda s: float(solid_von_mises((plan.data @ s.q.a[plan.body])[:, None])[0])
     if kind == "energy":
         return lambda s: system.energy(s.q, s.w)[plan.name]
     return lambda s: float(s.inputs[plan.name])
@@ -417,17 +421,22 @@ def _reaction_row(system: System, spec) -> int:
 
 def _stress(system: System, bld: _Builder, spec):
     """Recovered stress at the element nearest ``at``: the largest fibre stress of a beam
-    (the larger of its two ends), or the von Mises stress on a shell surface [Pa]."""
+    (the larger of its two ends), the von Mises stress on a shell surface or at a solid's
+    element centre [Pa]."""
     b = bld.index(spec.where.body)
     red = system.bodies[b].reduced
-    kinds = [k for k in ("beam", "shell") if red is not None and f"{k}_centres" in red.stress]
+    kinds = [k for k in ("beam", "shell", "solid")
+             if red is not None and f"{k}_centres" in red.stress]
     if not kinds:
-        raise InputError("the body has no stress recovery (rigid, imported, or sections "
-                         "without extreme fibre distances)", field=spec.name, value=spec.where.body)
+        raise InputError("the body has no stress recovery (rigid, imported without its "
+                         "elements, or sections without extreme fibre distances)",
+                         field=spec.name, value=spec.where.body)
     at = np.asarray(spec.where.at, float)
     distance = {k: np.linalg.norm(red.stress[f"{k}_centres"] - at, axis=1) for k in kinds}
     kind = min(kinds, key=lambda k: distance[k].min())
     shapes = red.stress[f"{kind}_stress"][int(np.argmin(distance[kind]))]   # (2, 3, m)
     if kind == "beam":
         return SensorPlan("beam_stress", body=b, data=shapes)
+    if kind == "solid":
+        return SensorPlan("solid_stress", body=b, data=shapes)
     return SensorPlan("shell_stress", body=b, data=shapes[0 if spec.component == "top" else 1])

@@ -601,7 +601,7 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
     for (int k = 0; k < p->n_sensors; ++k) {
         fx_sensor *s = &p->sensors[k];
         const int64_t *v = sensor_i + 5 * k;
-        if (!in_range(r, "sensor kind", v[0], 0, 13)) goto fail;
+        if (!in_range(r, "sensor kind", v[0], 0, 14)) goto fail;
         s->kind = (int)v[0];
         s->data = sensor_f;
         sensor_f += v[4];
@@ -620,6 +620,7 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
         case FX_S_MODAL:
         case FX_S_BEAM_STRESS:
         case FX_S_SHELL_STRESS:
+        case FX_S_SOLID_STRESS:
             ok = in_range(r, "sensor body", v[1], 0, p->n_bodies);
             if (!ok) break;
             int m = p->bodies[v[1]].n_modes;
@@ -631,6 +632,7 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
             need = s->kind == FX_S_NODE_DISPLACEMENT ? m
                    : s->kind == FX_S_BEAM_STRESS     ? 6 * m
                    : s->kind == FX_S_SHELL_STRESS    ? 3 * m
+                   : s->kind == FX_S_SOLID_STRESS    ? 6 * m
                                                      : 0;
             break;
         case FX_S_JOINT_ANGLE:

@@ -354,7 +354,8 @@ static double sensor_value(fx_instance *in, int k)
     case FX_S_NODE_DISPLACEMENT:
     case FX_S_MODAL:
     case FX_S_BEAM_STRESS:
-    case FX_S_SHELL_STRESS: {
+    case FX_S_SHELL_STRESS:
+    case FX_S_SOLID_STRESS: {
         const double *a = fx_body_modes(p, q, s->a);
         int m = p->bodies[s->a].n_modes;
         if (s->kind == FX_S_MODAL) return a[s->b];
@@ -367,14 +368,19 @@ static double sensor_value(fx_instance *in, int k)
             }
             return v;
         }
-        double sig[6]; /* (2 ends, 3) beam, or (3) shell components */
-        int rows = s->kind == FX_S_BEAM_STRESS ? 6 : 3;
+        double sig[6]; /* (2 ends, 3) beam, (3) shell or (6) solid components */
+        int rows = s->kind == FX_S_SHELL_STRESS ? 3 : 6;
         for (int r = 0; r < rows; ++r) {
             sig[r] = 0;
             for (int l = 0; l < m; ++l) sig[r] += s->data[r * m + l] * a[l];
         }
         if (s->kind == FX_S_SHELL_STRESS) /* plane-stress von Mises */
             return sqrt(sig[0] * sig[0] - sig[0] * sig[1] + sig[1] * sig[1] + 3 * sig[2] * sig[2]);
+        if (s->kind == FX_S_SOLID_STRESS) { /* von Mises, Voigt xx yy zz xy yz xz */
+            double d0 = sig[0] - sig[1], d1 = sig[1] - sig[2], d2 = sig[2] - sig[0];
+            return sqrt((d0 * d0 + d1 * d1 + d2 * d2) / 2 +
+                        3 * (sig[3] * sig[3] + sig[4] * sig[4] + sig[5] * sig[5]));
+        }
         double e0 = fabs(sig[0]) + fabs(sig[1]) + fabs(sig[2]),
                e1 = fabs(sig[3]) + fabs(sig[4]) + fabs(sig[5]);
         return e0 > e1 ? e0 : e1;

@@ -81,7 +81,8 @@ enum {
     FX_S_SHELL_STRESS = 9,
     FX_S_ENERGY = 10,
     FX_S_REACTION = 11,
-    FX_S_ACCELERATION = 12
+    FX_S_ACCELERATION = 12,
+    FX_S_SOLID_STRESS = 13
 };
 typedef struct {
     int kind, a, b, c;
