@@ -113,7 +113,8 @@ class SolidGroup:
         return np.einsum("gaj,egij->egai", natural, np.linalg.inv(J)), det
 
     def _strains(self, grad, u):
-        """Voigt strains (E, 8, 6, k) of nodal translations ``u`` (E, 20, 3, k)."""
+        """Voigt strains (E, g, 6, k) at the points of ``grad`` (E, g, 20, 3) of nodal
+        translations ``u`` (E, 20, 3, k)."""
         du = np.einsum("egaj,eaik->egijk", grad, u)                   # du_i / dx_j
         return np.stack([du[:, :, i, j] + (du[:, :, j, i] if i != j else 0.0)
                          for i, j in _VOIGT], axis=2)
