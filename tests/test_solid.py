@@ -8,16 +8,17 @@ NUXY = 0.35); the tests give the archive the .full file's material."""
 from dataclasses import replace
 from pathlib import Path
 
+import meshio
 import numpy as np
 import pytest
 import scipy.linalg as sla
 import scipy.sparse.linalg as spla
 
 from flexfmu.errors import InputError
-from flexfmu.fe import node_at
+from flexfmu.fe import Material, node_at, rectangular_plate
 from flexfmu.fe.readers import read_full, read_matrix_market, with_solid_elements
-from flexfmu.fe.solid import (GAUSS, NATURAL, assemble, assembled_stiffness, shape_gradients,
-                              von_mises)
+from flexfmu.fe.solid import (GAUSS, NATURAL, SolidGroup, assemble, assembled_stiffness,
+                              shape_gradients, von_mises)
 from flexfmu.modal.eigen import normal_modes
 from flexfmu.scene import load_scene
 from flexfmu.sim.plant import build_plant
@@ -106,6 +107,20 @@ def test_bad_archives_are_named(full_model, tmp_path, old, new, message):
     assert old in ARCHIVE
     with pytest.raises(InputError, match=message):
         with_solid_elements(full_model, archive(tmp_path, ARCHIVE.replace(old, new)))
+
+
+def test_elements_on_nodes_the_model_lacks_or_turned_inside_out_are_refused(model, tmp_path):
+    """An archive of another model (here a plate's, 49 nodes) and an element
+    whose top and bottom faces are swapped (negative Jacobian) are errors naming them."""
+    plate = rectangular_plate([0, 0, 0], [1, 1], [6, 6], 0.01, Material(7800, 2e11, 0.3))
+    with pytest.raises(InputError, match="nodes that the model does not have"):
+        with_solid_elements(plate, archive(tmp_path))
+    (group,) = model.elements
+    flipped = group.connectivity.copy()
+    flipped[3] = flipped[3][[4, 5, 6, 7, 0, 1, 2, 3, 12, 13, 14, 15, 8, 9, 10, 11,
+                             16, 17, 18, 19]]
+    with pytest.raises(InputError, match="element 3.*inverted or degenerate"):
+        SolidGroup(flipped, E_FULL, NU_FULL).element_stiffness(model.coords)
 
 
 def test_the_clamped_bar_buckles_at_eulers_load_with_engessers_shear_correction(model):
@@ -278,3 +293,29 @@ def test_the_stress_of_the_pressed_column_at_mid_height_is_the_full_models(model
     static = von_mises(sigma["solid_stress"][e])[0]
     assert abs(runs["native"][-1] / static - 1) < 1e-9
     assert abs(static / PRESS - 1) < 0.005
+
+
+def test_the_pressed_column_in_paraview_and_in_its_animation(model, tmp_path):
+    """The imported solid written as a ParaView series: its 40 hexahedra with the archive's
+    connectivity, the cell stress the stress sensor of the element it reads, and the
+    animation draws the bricks' edges."""
+    path = tmp_path / "column.toml"
+    text = COLUMN.format(full=Path(examples.fullfile).as_posix(), press=PRESS)
+    text += ('\n[[sensors]]\nname = "stress"\ntype = "stress"\nbody = "column"\n'
+             'at = [0.25, 0.25, 2.3]\n')
+    path.write_text(text.replace("end_time = 0.012", "end_time = 0.002"))
+    scene = load_scene(path)
+    plant = build_plant(scene)
+    result = simulate(scene, plant=plant, motion=True)
+    from flexfmu.post.animate import animate
+    from flexfmu.post.vtk import write_vtk
+    _, frames = write_vtk(result, plant, tmp_path, "column")
+    mesh = meshio.read(tmp_path / "column_vtk" / f"column_{frames - 1:05d}.vtu")
+    (group,) = scene.bodies["column"].model.elements
+    assert mesh.cells[0].type == "hexahedron20"
+    assert np.array_equal(mesh.cells[0].data, group.connectivity)
+    centres = model.coords[group.connectivity].mean(axis=1)
+    e = int(np.argmin(np.linalg.norm(centres - [0.25, 0.25, 2.3], axis=1)))
+    assert mesh.cell_data["stress"][0][e] == pytest.approx(result.values["stress"][-1], rel=1e-12)
+    (gif,) = animate(result, plant, tmp_path / "column.gif")
+    assert gif.stat().st_size > 0

@@ -24,7 +24,7 @@ from .damping import Damping
 from .invariants import Invariants, inertia_invariants
 from .stiffening import Stiffening, stiffening_terms
 
-FORMAT_VERSION = 4
+FORMAT_VERSION = 5
 
 
 @dataclass(frozen=True)

@@ -92,8 +92,9 @@ def _shell(ax, coords, quads, d, scale) -> None:
 
 
 def model_cells(model) -> list:
-    """(kind, connectivity) blocks of an FE model's built-in elements (none if imported)."""
-    kinds = {"beam": "line", "shell": "quad"}
+    """(kind, connectivity) blocks of an FE model's elements (meshio cell types; none for an
+    imported model without its elements)."""
+    kinds = {"beam": "line", "shell": "quad", "solid": "hexahedron20"}
     return [(kinds[g.kind], np.asarray(g.connectivity)) for g in model.elements
             if g.kind in kinds]
 

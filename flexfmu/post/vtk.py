@@ -1,10 +1,11 @@
 """A run as a ParaView time series: ``<stem>.pvd`` naming one ``.vtu`` file per body and
-instant (written by meshio). Flexible bodies are their FE mesh (beam lines, shell quads, or
-the nodes of an imported model) with the nodal ``displacement`` [m] from the first instant
-and, where the body has stress modes, ``stress`` [Pa] on the elements (the largest fibre
-stress of a beam element, the larger surface von Mises stress of a shell) and on the nodes
-(the mean of the elements around each); rigid bodies are one point with their axes
-``axis_x``, ``axis_y``, ``axis_z``."""
+instant (written by meshio). Flexible bodies are their FE mesh (beam lines, shell quads,
+an imported solid's 20-node hexahedra, or the nodes of an imported model without its
+elements) with the nodal ``displacement`` [m] from the first instant and, where the body
+has stress modes, ``stress`` [Pa] on the elements (the largest fibre stress of a beam
+element, the larger surface von Mises stress of a shell, the von Mises stress at a solid
+element's centre) and on the nodes (the mean of the elements around each); rigid bodies
+are one point with their axes ``axis_x``, ``axis_y``, ``axis_z``."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ import meshio
 import numpy as np
 
 from ..fe.shell import von_mises
+from ..fe.solid import von_mises as solid_von_mises
 from ..scene import FlexibleBody
 from .modes import model_cells
 
@@ -36,7 +38,7 @@ def mesh_cells(scene, name: str, n_nodes: int) -> list:
     return blocks or [("vertex", np.arange(n_nodes)[:, None])]
 
 
-STRESS_OF = {"line": "beam_stress", "quad": "shell_stress"}
+STRESS_OF = {"line": "beam_stress", "quad": "shell_stress", "hexahedron20": "solid_stress"}
 
 
 def _element_stress(reduced, cells: list, a: np.ndarray) -> list:
@@ -46,7 +48,11 @@ def _element_stress(reduced, cells: list, a: np.ndarray) -> list:
         return []
     out = []
     for kind, _ in cells:
-        s = np.einsum("escm,km->kesc", reduced.stress[STRESS_OF[kind]], a)
+        shapes = reduced.stress[STRESS_OF[kind]]
+        if kind == "hexahedron20":                  # von Mises at the element centre
+            out.append(solid_von_mises(np.einsum("esm,km->kes", shapes, a)[..., None])[..., 0])
+            continue
+        s = np.einsum("escm,km->kesc", shapes, a)
         out.append(np.abs(s).sum(axis=3).max(axis=2) if kind == "line" else
                    von_mises(s[..., None])[..., 0].max(axis=2))
     return out
