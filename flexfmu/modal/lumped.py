@@ -91,7 +91,8 @@ def lump_point_mass(body: ReducedBody, node: int, mass: float, inertia: np.ndarr
         terms = terms.with_point_mass(H, body.coords[node], mass)
     inv = add_invariants(body.invariants, point)
     stiffening_terms = terms.in_basis(V) if terms is not None else None
-    digest = hashlib.sha256(f"{body.source_hash} lumped {node} {mass!r} ".encode()
+    digest = hashlib.sha256(f"{body.source_hash} lumped {node} {mass!r} {len(node_masses)} "
+                            .encode()
                             + np.ascontiguousarray(inertia).tobytes()).hexdigest()
     return dataclasses.replace(
         body, source_hash=digest, frequencies_hz=np.sqrt(omega2) / (2 * np.pi), stiffness=omega2,
