@@ -319,3 +319,16 @@ def test_the_pressed_column_in_paraview_and_in_its_animation(model, tmp_path):
     assert mesh.cell_data["stress"][0][e] == pytest.approx(result.values["stress"][-1], rel=1e-12)
     (gif,) = animate(result, plant, tmp_path / "column.gif")
     assert gif.stat().st_size > 0
+
+
+def test_mode_figures_draw_the_solids_edges(model):
+    """Each mode drawn as the bricks' 24 edge segments per element, undeformed and deformed,
+    in the plane of the body's length and the mode's largest displacement across it."""
+    from flexfmu.modal.reduced_body import node_vectors
+    from flexfmu.post.modes import mode_figure, model_cells
+    modes = normal_modes(model, 2)
+    fig = mode_figure("column", model.coords, node_vectors(model, modes.shapes, slice(0, 3)),
+                      modes.frequencies_hz, model_cells(model), "modes")
+    for ax in fig.axes:
+        undeformed, deformed = ax.collections
+        assert len(undeformed.get_segments()) == len(deformed.get_segments()) == 40 * 24

@@ -16,17 +16,14 @@ import numpy as np  # noqa: E402
 from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 
+from .modes import HEX20_EDGES  # noqa: E402
 from .vtk import mesh_cells  # noqa: E402
 
 FPS = 25              # frames per second of playback, and of simulated time where it can
 MIN_FRAMES = 50       # a shorter run plays in slow motion
 MAX_FRAMES = 500      # a longer run plays faster than real time
 EDGES = {"line": [(0, 1)], "quad": [(0, 1), (1, 2), (2, 3), (3, 0)], "vertex": [],
-         # the twelve edges of a 20-node brick, each through its mid-edge node
-         "hexahedron20": [pair for i, j, mid in
-                          ((0, 1, 8), (1, 2, 9), (2, 3, 10), (3, 0, 11), (4, 5, 12), (5, 6, 13),
-                           (6, 7, 14), (7, 4, 15), (0, 4, 16), (1, 5, 17), (2, 6, 18), (3, 7, 19))
-                          for pair in ((i, mid), (mid, j))]}
+         "hexahedron20": HEX20_EDGES}
 
 
 def _frames(t: np.ndarray) -> np.ndarray:

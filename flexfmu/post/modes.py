@@ -12,24 +12,32 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.tri import Triangulation  # noqa: E402
 
 from ..modal.reduced_body import node_vectors  # noqa: E402
 
 DRAWN_SIZE = 0.15     # the largest displacement drawn, as a fraction of the body's size
+# the twelve edges of a 20-node brick (meshio's hexahedron20), each through its mid-edge node
+HEX20_EDGES = [pair for i, j, mid in ((0, 1, 8), (1, 2, 9), (2, 3, 10), (3, 0, 11), (4, 5, 12),
+                                      (5, 6, 13), (6, 7, 14), (7, 4, 15), (0, 4, 16),
+                                      (1, 5, 17), (2, 6, 18), (3, 7, 19))
+               for pair in ((i, mid), (mid, j))]
 
 
 def mode_figure(name: str, coords: np.ndarray, shapes: np.ndarray, frequencies_hz,
                 cells: list, what: str) -> Figure:
     """Every mode in one figure: ``shapes`` (N, 3, m) nodal translations of the nodes
     ``coords`` (N, 3) [m], each scaled so that its largest is DRAWN_SIZE of the body's size;
-    ``cells``: meshio-style (kind, connectivity) blocks, "quad" drawn as a surface; ``what``
-    says which modes these are."""
+    ``cells``: meshio-style (kind, connectivity) blocks, "quad" drawn as a surface,
+    "hexahedron20" as its edges; ``what`` says which modes these are."""
     m = shapes.shape[2]
     columns = 2 if m > 1 else 1
     rows = math.ceil(m / columns)
     quads = [np.asarray(block) for kind, block in cells if kind == "quad"]
+    edges = np.array([(c[i], c[j]) for kind, block in cells if kind == "hexahedron20"
+                      for c in np.asarray(block) for i, j in HEX20_EDGES]).reshape(-1, 2)
     fig = plt.figure(figsize=(5.2 * columns, 2.6 * rows + 0.6))
     size = float(np.linalg.norm(np.ptp(coords, axis=0))) or 1.0
     for k in range(m):
@@ -41,7 +49,7 @@ def mode_figure(name: str, coords: np.ndarray, shapes: np.ndarray, frequencies_h
             _shell(ax, coords, np.concatenate(quads), d, scale)
         else:
             ax = fig.add_subplot(rows, columns, k + 1)
-            _line(ax, coords, d, scale)
+            _line(ax, coords, d, scale, edges)
         ax.set_title(f"mode {k + 1}: {frequencies_hz[k]:.4g} Hz", fontsize=9)
     fig.suptitle(f"{name}: {m} {what} (shapes scaled to {DRAWN_SIZE:.0%} of its size "
                  f"{size:.3g} m)", fontsize=10)
@@ -49,10 +57,11 @@ def mode_figure(name: str, coords: np.ndarray, shapes: np.ndarray, frequencies_h
     return fig
 
 
-def _line(ax, x, d, scale) -> None:
+def _line(ax, x, d, scale, edges) -> None:
     """Nodes along the body's longest direction e against the displacement across it, in
     the direction n it is largest in (undeformed and deformed, in metres); a mode that
-    moves along e only (axial) against that displacement."""
+    moves along e only (axial) against that displacement. With ``edges`` (k, 2) (a solid)
+    those are drawn in the same plane instead of the nodes in their order along e."""
     centred = x - x.mean(axis=0)
     e = np.linalg.svd(centred, full_matrices=False)[2][0]
     along, across = d @ e, d - np.outer(d @ e, e)
@@ -60,9 +69,17 @@ def _line(ax, x, d, scale) -> None:
     s = (centred @ e)[order]
     if np.abs(across).max() > 1e-3 * np.abs(along).max():
         n = np.linalg.svd(across, full_matrices=False)[2][0]
-        base = (centred @ n)[order]
-        ax.plot(s, base, color="0.6", lw=1.0)
-        ax.plot(s + scale * along[order], base + scale * (d @ n)[order], "-o", ms=2.5, lw=1.4)
+        if len(edges):
+            plane = np.stack([centred @ e, centred @ n], axis=1)
+            moved = plane + scale * np.stack([along, d @ n], axis=1)
+            ax.add_collection(LineCollection(plane[edges], colors="0.6", linewidths=0.6))
+            ax.add_collection(LineCollection(moved[edges], linewidths=1.0))
+            ax.autoscale()
+        else:
+            base = (centred @ n)[order]
+            ax.plot(s, base, color="0.6", lw=1.0)
+            ax.plot(s + scale * along[order], base + scale * (d @ n)[order], "-o", ms=2.5,
+                    lw=1.4)
         label = "xyz"[int(np.argmax(np.abs(n)))] if np.abs(n).max() > 0.99 else "across"
         ax.set_ylabel(f"{label} [m]", fontsize=8)
     else:
