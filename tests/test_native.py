@@ -615,6 +615,22 @@ def test_a_lumped_tip_with_its_foreshortening_in_the_sanitized_c_host_is_clean_a
         assert np.abs(table[:, column] - python.values[name]).max() < PARITY * peak
 
 
+def test_a_light_chain_factored_whole_in_the_sanitized_c_host_is_clean_and_matches(
+        sanitized_host, tmp_path):
+    """Eight light welded segments at 1 ms (test_stability): the block Cholesky meets pivots
+    that are not positive, the kernel factors those matrices whole by LU, and halves the
+    one step Newton fails on; clean, and the same tip as Python."""
+    from benchmarks.frames import segmented
+    path = tmp_path / "light_chain.toml"
+    path.write_text(segmented(8, attached=False).replace("density = 7700.0", "density = 770.0")
+                    .replace("end_time = 5.0", "end_time = 0.05"))
+    with pytest.warns(UserWarning, match="1 fixed step"):
+        table, python = sanitized_run(sanitized_host, load_scene(path), 1e-3, tmp_path)
+    peak = np.abs(python.values["tip_y"]).max()
+    column = 1 + list(python.values).index("tip_y")
+    assert np.abs(table[:, column] - python.values["tip_y"]).max() < PARITY * peak
+
+
 def test_damaged_images_in_the_sanitized_c_host_are_errors(sanitized_host, tmp_path, p3):
     image = plant_image(p3)
     cases = {"truncated": image[:len(image) // 3], "empty": b"",

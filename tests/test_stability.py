@@ -66,10 +66,11 @@ def test_a_fixed_step_too_long_for_a_stiff_chain_goes_on_in_halves_and_says_so(t
     """P2's beam as eight welded segments of two elements each, ten times lighter: a
     1 ms step is too long for their stiffest motion, and Newton is thrown off in the first
     step. The step goes on as halves where it fails, in the kernel and the Python path
-    alike; the run warns with the count, and the tip is that of 0.1 ms steps (seen
-    1.4e-7 m; as with error-controlled steps, [solver] tolerance). Steps at the edge of
-    failing may go either way in the two paths' round-off (seen 3 and 1 halved). Where
-    even h / 64 fails, the error says what may pass."""
+    alike (one step each; on the first steps the kernel's block Cholesky meets a pivot that
+    is not positive, and it factors those matrices whole by LU, as Python does); the run warns
+    with the count, and the tip is that of 0.1 ms steps (seen 1.4e-7 m; as with
+    error-controlled steps, [solver] tolerance). Where even h / 64 fails, the error says
+    what may pass."""
     from benchmarks.frames import segmented
     from flexfmu.sim.run import StepWarning
     path = tmp_path / "light_chain.toml"
@@ -78,7 +79,7 @@ def test_a_fixed_step_too_long_for_a_stiff_chain_goes_on_in_halves_and_says_so(t
     scene = load_scene(path)
     runs = {}
     for kernel in ("native", "python"):
-        with pytest.warns(StepWarning, match=r"\d+ fixed step\(s\) of 0\.001 s failed in "
+        with pytest.warns(StepWarning, match=r"1 fixed step\(s\) of 0\.001 s failed in "
                           r"Newton and went on as halves \(down to 1\.56e-05 s where "
                           r"needed\)") as seen:
             runs[kernel] = simulate(replace(scene, solver=replace(scene.solver, kernel=kernel)))

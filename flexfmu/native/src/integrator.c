@@ -34,7 +34,10 @@ void fx_set_coefficients(fx_instance *in)
 static fx_status solve_index1(fx_instance *in, const double *M, const double *J, double *rhs,
                               double t)
 {
-    if (fx_saddle_factor(&in->index1, M, J))
+    int failed = fx_saddle_factor(&in->index1, M, J);
+    if (failed == 3)
+        return fx_fail(in, FX_ERROR_MEMORY, "out of memory factoring [[M, J^T], [J, 0]]");
+    if (failed)
         return fx_fail(in, FX_ERROR_SOLVER,
                        "t = %.6g s: singular [[M, J^T], [J, 0]]: redundant "
                        "constraints or a body without mass",
@@ -154,7 +157,11 @@ static fx_status factorize(fx_instance *in, const double *M, const double *J, do
     }
     in->counters.factorizations++;
     in->factors_valid = 0;
-    if (fx_saddle_factor(&in->index1, M, J) || fx_saddle_shift(&in->iteration, &in->index1, in->E))
+    int failed = fx_saddle_factor(&in->index1, M, J);
+    if (!failed) failed = fx_saddle_shift(&in->iteration, &in->index1, M, in->E, J);
+    if (failed == 3)
+        return fx_fail(in, FX_ERROR_MEMORY, "out of memory factoring the iteration matrix");
+    if (failed)
         return fx_fail(in, FX_ERROR_SOLVER,
                        "t = %.6g s: singular iteration matrix at h = %.3g s (redundant "
                        "or inconsistent constraints)",

@@ -126,6 +126,9 @@ typedef struct {
     double *S;          /* Cholesky factor of J A^-1 J^T (nc, nc) */
     int *rows, *n_rows; /* per body the constraint rows that touch it, and how many */
     double *u;          /* scratch (n + nc) */
+    int dense;          /* 1: factored whole, by LU with partial pivoting, into lu and piv */
+    double *lu;         /* (n + nc)^2, allocated when first needed */
+    int *piv;           /* (n + nc) row interchanges */
 } fx_saddle;
 
 /* Positions: per body r (3), A (9), a (m), packed in one array of q_size. */
@@ -187,7 +190,8 @@ struct fx_instance {
 fx_status fx_saddle_init(fx_saddle *s, const fx_plant *p);
 void fx_saddle_free(fx_saddle *s);
 int fx_saddle_factor(fx_saddle *s, const double *A, const double *J);
-int fx_saddle_shift(fx_saddle *d, const fx_saddle *s, const double *E);
+int fx_saddle_shift(fx_saddle *d, const fx_saddle *s, const double *A, const double *E,
+                    const double *J);
 void fx_saddle_solve(const fx_saddle *s, double *rhs);
 
 /* linalg.c */

@@ -15,7 +15,11 @@
  * the elimination that reaches the modal rows (the trailing Schur complement and the
  * partial W), and fx_saddle_shift factors [[M + E, J^T], [J, 0]] from there. The Newton
  * iteration matrix is always formed so, from the factors of M at the same positions, which
- * the input jump of the next step then uses as they are. */
+ * the input jump of the next step then uses as they are.
+ *
+ * Where round-off leaves a pivot of A or S that is not positive (an ill-conditioned step:
+ * light bodies, long steps, many constraints), the whole matrix is factored by LU with
+ * partial pivoting instead, as the Python path factors it always. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -121,6 +125,8 @@ fx_status fx_saddle_init(fx_saddle *s, const fx_plant *p)
 
 void fx_saddle_free(fx_saddle *s)
 {
+    free(s->lu);
+    free(s->piv);
     free(s->L);
     free(s->T);
     free(s->W);
@@ -150,10 +156,84 @@ static int finish_body(fx_saddle *s, int b, double *L, double *W)
     return 0;
 }
 
+/* [[A + E, J^T], [J, 0]] (the upper triangles of A's and E's body blocks; E NULL: none)
+ * factored whole by LU with partial pivoting (Golub & Van Loan, sec. 3.4) into s->lu, s->piv.
+ * 0, 2 if singular, 3 if the memory is not there. */
+static int dense_factor(fx_saddle *s, const double *A, const double *E, const double *J)
+{
+    const fx_plant *p = s->p;
+    int n = p->n, nc = p->n_active, N = n + nc;
+    if (!s->lu) {
+        s->lu = malloc((size_t)N * N * sizeof(double));
+        s->piv = malloc((size_t)N * sizeof(int));
+        if (!s->lu || !s->piv) return 3;
+    }
+    double *a = s->lu;
+    memset(a, 0, (size_t)N * N * sizeof(double));
+    for (int b = 0; b < p->n_bodies; ++b) {
+        int o = p->bodies[b].offset, nb = p->bodies[b].n_dof;
+        for (int i = o; i < o + nb; ++i)
+            for (int j = i; j < o + nb; ++j) {
+                double v = A[(size_t)i * n + j] + (E ? E[(size_t)i * n + j] : 0.0);
+                a[(size_t)i * N + j] = a[(size_t)j * N + i] = v;
+            }
+    }
+    for (int r = 0; r < nc; ++r)
+        for (int c = 0; c < n; ++c)
+            a[(size_t)(n + r) * N + c] = a[(size_t)c * N + n + r] = J[(size_t)r * n + c];
+    for (int k = 0; k < N; ++k) {
+        int m = k;
+        for (int i = k + 1; i < N; ++i)
+            if (fabs(a[(size_t)i * N + k]) > fabs(a[(size_t)m * N + k])) m = i;
+        s->piv[k] = m;
+        if (a[(size_t)m * N + k] == 0.0) return 2;
+        if (m != k)
+            for (int j = 0; j < N; ++j) {
+                double t = a[(size_t)k * N + j];
+                a[(size_t)k * N + j] = a[(size_t)m * N + j];
+                a[(size_t)m * N + j] = t;
+            }
+        double *rk = a + (size_t)k * N;
+        for (int i = k + 1; i < N; ++i) {
+            double *ri = a + (size_t)i * N, f = ri[k] /= rk[k];
+            if (f != 0.0)
+                for (int j = k + 1; j < N; ++j) ri[j] -= f * rk[j];
+        }
+    }
+    s->dense = 1;
+    return 0;
+}
+
+/* Solve with the whole matrix's LU factors; rhs (n + nc) overwritten. */
+static void dense_solve(const fx_saddle *s, double *rhs)
+{
+    int N = s->p->n + s->p->n_active;
+    const double *a = s->lu;
+    for (int k = 0; k < N; ++k) {
+        int m = s->piv[k];
+        double t = rhs[k];
+        rhs[k] = rhs[m];
+        rhs[m] = t;
+    }
+    for (int i = 0; i < N; ++i) rhs[i] -= dot(a + (size_t)i * N, rhs, i);
+    for (int i = N - 1; i >= 0; --i)
+        rhs[i] = (rhs[i] - dot(a + (size_t)i * N + i + 1, rhs + i + 1, N - i - 1)) /
+                 a[(size_t)i * N + i];
+}
+
 /* Factor with A (n, n), of which the upper triangles of the bodies' diagonal blocks are
- * read, and J (nc, n).
- * Returns 0, 1 if a block of A is not positive definite, 2 if S is not (dependent rows). */
+ * read, and J (nc, n): by blocks, or where a pivot is not positive, whole.
+ * Returns 0, 2 if the matrix is singular (dependent rows), 3 if memory is short. */
+static int block_factor(fx_saddle *s, const double *A, const double *J);
+
 int fx_saddle_factor(fx_saddle *s, const double *A, const double *J)
+{
+    s->dense = 0;
+    return block_factor(s, A, J) ? dense_factor(s, A, NULL, J) : 0;
+}
+
+/* The block factorization: 0, or 1 if a block of A, 2 if S, is not positive definite. */
+static int block_factor(fx_saddle *s, const double *A, const double *J)
 {
     const fx_plant *p = s->p;
     int n = p->n, nc = p->n_active;
@@ -183,10 +263,19 @@ int fx_saddle_factor(fx_saddle *s, const double *A, const double *J)
     return nc && cholesky_rows(s->S, nc, 0, nc) ? 2 : 0;
 }
 
-/* The factors of [[A + E, J^T], [J, 0]] into d, from those of [[A, J^T], [J, 0]] in s; E
- * (n, n) is read in the modal blocks of the bodies only (it is zero elsewhere). Returns as
- * fx_saddle_factor. */
-int fx_saddle_shift(fx_saddle *d, const fx_saddle *s, const double *E)
+/* The factors of [[A + E, J^T], [J, 0]] into d, from those of [[A, J^T], [J, 0]] in s (or,
+ * where those are whole or a pivot is not positive, from A, E and J); E (n, n) is read in
+ * the modal blocks of the bodies only (it is zero elsewhere). Returns as fx_saddle_factor. */
+static int block_shift(fx_saddle *d, const fx_saddle *s, const double *E);
+
+int fx_saddle_shift(fx_saddle *d, const fx_saddle *s, const double *A, const double *E,
+                    const double *J)
+{
+    d->dense = 0;
+    return s->dense || block_shift(d, s, E) ? dense_factor(d, A, E, J) : 0;
+}
+
+static int block_shift(fx_saddle *d, const fx_saddle *s, const double *E)
 {
     const fx_plant *p = s->p;
     int n = p->n, nc = p->n_active;
@@ -219,6 +308,10 @@ int fx_saddle_shift(fx_saddle *d, const fx_saddle *s, const double *E)
 /* Solve with the factors; rhs = [f (n); g (nc)] is overwritten by [x; y]. */
 void fx_saddle_solve(const fx_saddle *s, double *rhs)
 {
+    if (s->dense) {
+        dense_solve(s, rhs);
+        return;
+    }
     const fx_plant *p = s->p;
     int n = p->n, nc = p->n_active;
     double *y = s->u, *g = rhs + n;
