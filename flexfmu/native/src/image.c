@@ -163,7 +163,6 @@ static fx_status parse_records(reader *r, const unsigned char *data, size_t size
 
 /* Body floats: mass, S0, A0, J0, St, Sr, Aq, Bq, Cq, Dq, K, D: 22 + 25 m + 13 m^2. */
 static uint64_t body_floats(uint64_t m) { return 22 + 25 * m + 13 * m * m; }
-static uint64_t node_mass_floats(uint64_t m) { return 4 + 3 * m + 3 * m * m; }
 
 static char **split_names(reader *r, const record *rec, int count)
 {
@@ -267,7 +266,7 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
         body->grounded = (int)v[0];
         body->n_modes = (int)v[1];
         body->n_node_masses = (int)v[2];
-        nn += (uint64_t)v[2] * node_mass_floats((uint64_t)v[1]);
+        nn += (uint64_t)v[2] * fx_node_mass_floats((size_t)v[1]);
         body->n_dof = body->n_modes + (body->grounded ? 0 : 6);
         body->offset = offset;
         body->mode_offset = modes;
@@ -326,7 +325,8 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
     for (int b = 0; b < p->n_bodies; ++b) { /* NodeMass records, in body order */
         fx_body *body = &p->bodies[b];
         body->node_masses = node_f;
-        for (int k = 0; k < body->n_node_masses; ++k, node_f += node_mass_floats(body->n_modes))
+        for (int k = 0; k < body->n_node_masses;
+             ++k, node_f += fx_node_mass_floats((size_t)body->n_modes))
             if (!(node_f[0] > 0)) {
                 bad(r, "body %d: node mass %d is not positive", b, k);
                 goto fail;

@@ -276,7 +276,7 @@ static double energy(fx_instance *in, int component)
             for (int l = 0; l < m; ++l) S[i] += B->St[i * m + l] * a[l];
         }
         const double *rec = B->node_masses; /* and the node masses' foreshortening */
-        for (int k = 0; k < B->n_node_masses; ++k, rec += 4 + 3 * m + 3 * m * m) {
+        for (int k = 0; k < B->n_node_masses; ++k, rec += fx_node_mass_floats((size_t)m)) {
             double u2[3], global[3];
             fx_foreshortening(p, q, b, rec + 4 + 3 * m, u2, global);
             for (int i = 0; i < 3; ++i) S[i] += rec[0] * u2[i];

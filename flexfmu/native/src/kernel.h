@@ -216,6 +216,7 @@ double fx_signal_value(const fx_plant *p, int k, double t, const double *inputs)
 double fx_signal_curvature(const fx_plant *p, int k, double t);
 void fx_add_stiffening(const fx_instance *in, const double *q, const double *w, const double *w_dot,
                        const double *lam, double t, double sign, double *out);
+size_t fx_node_mass_floats(size_t m);
 void fx_foreshortening(const fx_plant *p, const double *q, int b, const double *H, double *u2,
                        double *global);
 const double *fx_body_modes(const fx_plant *p, const double *q, int b);

@@ -504,6 +504,9 @@ void fx_load_forces(fx_instance *in, const double *w, double t, const double *in
     }
 }
 
+/* The floats of one node mass record of a body with m modes: mass, x, phi, H. */
+size_t fx_node_mass_floats(size_t m) { return 4 + 3 * m + 3 * m * m; }
+
 /* The NodeMass records of body b (flexfmu/modal/reduced_body.py): each point mass's
  * second-order kinematics less the linear ones its invariants hold
  * (BodyModel._node_mass_maps): with G = [A^T, -skew(p), dp/da] at p = x + phi a + u2 and G0
@@ -520,7 +523,7 @@ static void node_mass_terms(fx_instance *in, int b, const double *q, const doubl
     const double *om = w && !B->grounded ? w + o + 3 : NULL, *ad = w ? w + o + r0 : NULL;
     double *G = in->ntmp, *G0 = G + 3 * nd, *dp = G0 + 3 * nd, *Had = dp + 3 * m;
     const double *rec = B->node_masses;
-    for (int k = 0; k < B->n_node_masses; ++k, rec += 4 + 3 * m + 3 * m * m) {
+    for (int k = 0; k < B->n_node_masses; ++k, rec += fx_node_mass_floats((size_t)m)) {
         double mass = rec[0], p2[3], p1[3], c[3] = {0, 0, 0}, c0[3] = {0, 0, 0};
         const double *x = rec + 1, *phi = rec + 4, *H = phi + 3 * m;
         for (int i = 0; i < 3; ++i) { /* dp/da = phi - H a; p1 = x + phi a; p2 = p1 + u2 */

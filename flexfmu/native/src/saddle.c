@@ -163,11 +163,9 @@ static int dense_factor(fx_saddle *s, const double *A, const double *E, const do
 {
     const fx_plant *p = s->p;
     int n = p->n, nc = p->n_active, N = n + nc;
-    if (!s->lu) {
-        s->lu = malloc((size_t)N * N * sizeof(double));
-        s->piv = malloc((size_t)N * sizeof(int));
-        if (!s->lu || !s->piv) return 3;
-    }
+    if (!s->lu) s->lu = malloc((size_t)N * N * sizeof(double));
+    if (!s->piv) s->piv = malloc((size_t)N * sizeof(int));
+    if (!s->lu || !s->piv) return 3;
     double *a = s->lu;
     memset(a, 0, (size_t)N * N * sizeof(double));
     for (int b = 0; b < p->n_bodies; ++b) {
@@ -221,17 +219,6 @@ static void dense_solve(const fx_saddle *s, double *rhs)
                  a[(size_t)i * N + i];
 }
 
-/* Factor with A (n, n), of which the upper triangles of the bodies' diagonal blocks are
- * read, and J (nc, n): by blocks, or where a pivot is not positive, whole.
- * Returns 0, 2 if the matrix is singular (dependent rows), 3 if memory is short. */
-static int block_factor(fx_saddle *s, const double *A, const double *J);
-
-int fx_saddle_factor(fx_saddle *s, const double *A, const double *J)
-{
-    s->dense = 0;
-    return block_factor(s, A, J) ? dense_factor(s, A, NULL, J) : 0;
-}
-
 /* The block factorization: 0, or 1 if a block of A, 2 if S, is not positive definite. */
 static int block_factor(fx_saddle *s, const double *A, const double *J)
 {
@@ -263,18 +250,17 @@ static int block_factor(fx_saddle *s, const double *A, const double *J)
     return nc && cholesky_rows(s->S, nc, 0, nc) ? 2 : 0;
 }
 
-/* The factors of [[A + E, J^T], [J, 0]] into d, from those of [[A, J^T], [J, 0]] in s (or,
- * where those are whole or a pivot is not positive, from A, E and J); E (n, n) is read in
- * the modal blocks of the bodies only (it is zero elsewhere). Returns as fx_saddle_factor. */
-static int block_shift(fx_saddle *d, const fx_saddle *s, const double *E);
-
-int fx_saddle_shift(fx_saddle *d, const fx_saddle *s, const double *A, const double *E,
-                    const double *J)
+/* Factor with A (n, n), of which the upper triangles of the bodies' diagonal blocks are
+ * read, and J (nc, n): by blocks, or where a pivot is not positive, whole.
+ * Returns 0, 2 if the matrix is singular (dependent rows), 3 if memory is short. */
+int fx_saddle_factor(fx_saddle *s, const double *A, const double *J)
 {
-    d->dense = 0;
-    return s->dense || block_shift(d, s, E) ? dense_factor(d, A, E, J) : 0;
+    s->dense = 0;
+    return block_factor(s, A, J) ? dense_factor(s, A, NULL, J) : 0;
 }
 
+/* The block factors of [[A + E, J^T], [J, 0]] into d from those of [[A, J^T], [J, 0]] in
+ * s, as block_factor returns. */
 static int block_shift(fx_saddle *d, const fx_saddle *s, const double *E)
 {
     const fx_plant *p = s->p;
@@ -303,6 +289,16 @@ static int block_shift(fx_saddle *d, const fx_saddle *s, const double *E)
         Wpart += (size_t)m * t;
     }
     return nc && cholesky_rows(d->S, nc, 0, nc) ? 2 : 0;
+}
+
+/* The factors of [[A + E, J^T], [J, 0]] into d, from those of [[A, J^T], [J, 0]] in s (or,
+ * where those are whole or a pivot is not positive, from A, E and J); E (n, n) is read in
+ * the modal blocks of the bodies only (it is zero elsewhere). Returns as fx_saddle_factor. */
+int fx_saddle_shift(fx_saddle *d, const fx_saddle *s, const double *A, const double *E,
+                    const double *J)
+{
+    d->dense = 0;
+    return s->dense || block_shift(d, s, E) ? dense_factor(d, A, E, J) : 0;
 }
 
 /* Solve with the factors; rhs = [f (n); g (nc)] is overwritten by [x; y]. */
