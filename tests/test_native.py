@@ -585,6 +585,15 @@ def sanitized_run(host, scene, interval, folder):
     return np.loadtxt(out, delimiter=",", skiprows=1), simulate(with_solver(scene, kernel="python"))
 
 
+def assert_host_matches(table, python, names):
+    """The host table's columns of sensors ``names`` against the Python run's, each to
+    PARITY of its peak."""
+    for name in names:
+        column = 1 + list(python.values).index(name)
+        peak = np.abs(python.values[name]).max()
+        assert np.abs(table[:, column] - python.values[name]).max() < PARITY * peak, name
+
+
 def test_p3_in_the_sanitized_c_host_is_clean_and_matches(sanitized_host, tmp_path):
     """The whole of P3 in C, and the same tip as Python."""
     table, python = sanitized_run(sanitized_host, load_scene(SCENARIOS / "pendulum_pid.toml"),
@@ -598,9 +607,7 @@ def test_spin_up_with_stiffening_in_the_sanitized_c_host_is_clean_and_matches(sa
     Python."""
     scene = until(load_scene(SCENARIOS / "spinup_4.toml"), 5.0)
     table, python = sanitized_run(sanitized_host, scene, 1e-2, tmp_path)
-    for column, name in ((1, "v_tip"), (2, "u_tip")):
-        peak = np.abs(python.values[name]).max()
-        assert np.abs(table[:, column] - python.values[name]).max() < PARITY * peak
+    assert_host_matches(table, python, ("v_tip", "u_tip"))
 
 
 def test_a_lumped_tip_with_its_foreshortening_in_the_sanitized_c_host_is_clean_and_matches(
@@ -610,9 +617,7 @@ def test_a_lumped_tip_with_its_foreshortening_in_the_sanitized_c_host_is_clean_a
     scene = until(with_solver(load_scene(SCENARIOS / "pendulum_torque.toml"), stiffening=True),
                   1.0)
     table, python = sanitized_run(sanitized_host, scene, 1e-3, tmp_path)
-    for column, name in ((1, "tip_x"), (2, "tip_y")):
-        peak = np.abs(python.values[name]).max()
-        assert np.abs(table[:, column] - python.values[name]).max() < PARITY * peak
+    assert_host_matches(table, python, ("tip_x", "tip_y"))
 
 
 def test_a_light_chain_factored_whole_in_the_sanitized_c_host_is_clean_and_matches(
@@ -626,9 +631,7 @@ def test_a_light_chain_factored_whole_in_the_sanitized_c_host_is_clean_and_match
                     .replace("end_time = 5.0", "end_time = 0.05"))
     with pytest.warns(UserWarning, match="1 fixed step"):
         table, python = sanitized_run(sanitized_host, load_scene(path), 1e-3, tmp_path)
-    peak = np.abs(python.values["tip_y"]).max()
-    column = 1 + list(python.values).index("tip_y")
-    assert np.abs(table[:, column] - python.values["tip_y"]).max() < PARITY * peak
+    assert_host_matches(table, python, ("tip_y",))
 
 
 def test_damaged_images_in_the_sanitized_c_host_are_errors(sanitized_host, tmp_path, p3):

@@ -135,12 +135,9 @@ def test_the_clamped_bar_buckles_at_eulers_load_with_engessers_shear_correction(
     u = np.zeros((model.n_nodes, 6))
     u[:, :3] = np.column_stack([NU_FULL * strain * x[:, 0], NU_FULL * strain * x[:, 1],
                                 -strain * x[:, 2]])
-    phi = np.zeros((model.n_nodes, 6, 20))
-    present = model.dof_table >= 0
-    phi[present] = modes.shapes[model.dof_table[present]]
     conn = group.connectivity
     KG = group.geometric_stiffening(x, u[conn].reshape(40, 120, 1),
-                                    phi[conn].reshape(40, 120, 20))[0]
+                                    model.element_values(conn, modes.shapes))[0]
     loads = np.sort(sla.eigh(np.diag((2 * np.pi * modes.frequencies_hz) ** 2), -KG,
                              eigvals_only=True))
     loads = loads[loads > 0]
@@ -203,22 +200,26 @@ interval = 1e-5
 PRESS = 68000.0      # about half the buckling load
 
 
-def pressed_frequencies_hz(model, press: float) -> np.ndarray:
-    """The lowest two frequencies of the full FE model under ``press`` at the top centre:
-    (K + K_G(u), M), K u = the nodal force, K_G from the elements' stresses."""
-    (group,) = model.elements
+def pressed_displacements(model, press: float) -> np.ndarray:
+    """The full FE model's static element displacements (E, 120, 1) under ``press`` [N]
+    down at the top centre."""
     top = node_at(model, [0.5, 0.5, 5.0])
     force = np.zeros(model.n_dof)
     force[model.dof_table[top, 2]] = -press
     free = model.free
-    K, M = model.stiffness.tocsc(), model.mass.tocsc()
     u = np.zeros(model.n_dof)
-    u[free] = spla.spsolve(K[free][:, free], force[free])
-    nodal = np.zeros((model.n_nodes, 6))
-    present = model.dof_table >= 0
-    nodal[present] = u[model.dof_table[present]]
+    u[free] = spla.spsolve(model.stiffness.tocsc()[free][:, free], force[free])
+    return model.element_values(model.elements[0].connectivity, u[:, None])
+
+
+def pressed_frequencies_hz(model, press: float) -> np.ndarray:
+    """The lowest two frequencies of the full FE model under ``press`` at the top centre:
+    (K + K_G(u), M), K u = the nodal force, K_G from the elements' stresses."""
+    (group,) = model.elements
+    free = model.free
+    K, M = model.stiffness.tocsc(), model.mass.tocsc()
     conn = group.connectivity
-    kg = group.geometric_stiffness(model.coords, nodal[conn].reshape(40, 120, 1))[..., 0]
+    kg = group.geometric_stiffness(model.coords, pressed_displacements(model, press))[..., 0]
     kg = np.einsum("eab,ij->eaibj", kg, np.eye(3)).reshape(40, 60, 60)     # k_ab I_3
     KG = assemble(kg, conn, model.dof_table[:, :3], model.n_dof)
     A, B = (K + KG).toarray()[np.ix_(free, free)], M.toarray()[np.ix_(free, free)]
@@ -280,16 +281,7 @@ def test_the_stress_of_the_pressed_column_at_mid_height_is_the_full_models(model
     (group,) = model.elements
     centres = model.coords[group.connectivity].mean(axis=1)
     e = int(np.argmin(np.linalg.norm(centres - [0.25, 0.25, 2.3], axis=1)))
-    top = node_at(model, [0.5, 0.5, 5.0])
-    force = np.zeros(model.n_dof)
-    force[model.dof_table[top, 2]] = -PRESS
-    free = model.free
-    u = np.zeros(model.n_dof)
-    u[free] = spla.spsolve(model.stiffness.tocsc()[free][:, free], force[free])
-    nodal = np.zeros((model.n_nodes, 6))
-    present = model.dof_table >= 0
-    nodal[present] = u[model.dof_table[present]]
-    sigma = group.stress_shapes(model.coords, nodal[group.connectivity].reshape(40, 120, 1))
+    sigma = group.stress_shapes(model.coords, pressed_displacements(model, PRESS))
     static = von_mises(sigma["solid_stress"][e])[0]
     assert abs(runs["native"][-1] / static - 1) < 1e-9
     assert abs(static / PRESS - 1) < 0.005

@@ -276,6 +276,18 @@ def spun_plate(nx: int, ny: int, modes: int, stiffening: bool = True) -> str:
     return spun_strip(hub + welds, mesh, modes, stiffening)
 
 
+def diverged_peak(tmp_path, text: str, sensor: str) -> float:
+    """The peak |sensor| of the scene ``text`` run without stiffening, which warns that it
+    deforms beyond what the model holds: infinite where the run fails."""
+    path = tmp_path / "linear.toml"
+    path.write_text(text)
+    with pytest.warns(UserWarning, match="exceeds 10% of its size"):
+        try:
+            return np.abs(simulate(load_scene(path)).values[sensor]).max()
+        except FlexfmuError:
+            return np.inf
+
+
 def test_a_plate_spun_about_its_clamped_edge_against_a_finer_plate_and_the_beam(tmp_path):
     """Shells in motion: the strip spun up above its first flap frequency (13.2 rad/s)
     bends out of its plane under the hub's acceleration (tip peak 0.096 m) and is held by
@@ -300,14 +312,7 @@ def test_a_plate_spun_about_its_clamped_edge_against_a_finer_plate_and_the_beam(
     assert off["coarse"][0] < 4e-5 and off["coarse"][1] < 2e-6
     assert off["fine"][0] < 2e-5 and off["fine"][1] < 1e-6
     assert np.abs(runs["coarse"] - runs["fine"]).max() < 4e-5
-    linear = tmp_path / "linear.toml"
-    linear.write_text(spun_plate(20, 2, 4, stiffening=False))
-    with pytest.warns(UserWarning, match="exceeds 10% of its size"):
-        try:
-            diverged = np.abs(simulate(load_scene(linear)).values["w_tip"]).max()
-        except FlexfmuError:
-            diverged = np.inf
-    assert diverged > 1.0
+    assert diverged_peak(tmp_path, spun_plate(20, 2, 4, stiffening=False), "w_tip") > 1.0
 
 
 ANCF_REFERENCE = Path(__file__).parent / "data" / "spinup_ancf.csv"
@@ -331,14 +336,7 @@ def test_spin_up_beam_against_the_geometrically_exact_cable(tmp_path, omega, bou
     assert np.allclose(r.t[every], reference[:, 0], atol=1e-9)
     for sensor, column, bound in zip(("v_tip", "u_tip"), columns, (bound_v, bound_u)):
         assert np.abs(r.values[sensor][every] - reference[:, column]).max() < bound, sensor
-    linear = tmp_path / "linear.toml"
-    linear.write_text(variant(omega, stiffening=False))
-    with pytest.warns(UserWarning, match="exceeds 10% of its size"):
-        try:
-            diverged = np.abs(simulate(load_scene(linear)).values["v_tip"]).max()
-        except FlexfmuError:
-            diverged = np.inf
-    assert diverged > 10.0
+    assert diverged_peak(tmp_path, variant(omega, stiffening=False), "v_tip") > 10.0
 
 
 AUTO = ("stiffening = true ", "stiffening = \"auto\" ")

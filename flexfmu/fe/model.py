@@ -62,6 +62,13 @@ class FEModel:
         table[self.dofs[:, 0], self.dofs[:, 1]] = np.arange(self.n_dof)
         return table
 
+    def element_values(self, connectivity: np.ndarray, values: np.ndarray) -> np.ndarray:
+        """(E, 6 nodes, k): the columns of ``values`` (n_dof, k) at the six DOFs of each node
+        of each element in ``connectivity`` (E, nodes), node by node; zero at absent DOFs."""
+        conn = np.asarray(connectivity)
+        rows = self.dof_table[conn].reshape(conn.shape[0], -1)
+        return np.where((rows >= 0)[:, :, None], values[np.maximum(rows, 0)], 0.0)
+
     @property
     def free(self) -> np.ndarray:
         """Indices of the DOFs not fixed by supports."""

@@ -128,23 +128,25 @@ class SolidGroup:
         return np.einsum("egsi,st,egtj,eg->eij", B, self.elasticity, B, det,
                          optimize=True)
 
+    def _stresses(self, coords, u_elem, natural=_GRADIENTS):
+        """Voigt stresses sigma = D B u (E, g, 6, k) [Pa] at the points of ``natural`` of each
+        column of ``u_elem`` (E, 120, k; six DOFs per node, translations used), with the
+        global gradients and Jacobian determinants there (:meth:`_gradients`)."""
+        grad, det = self._gradients(coords, natural)
+        u = u_elem.reshape(u_elem.shape[0], 20, 6, -1)[:, :, :3]
+        return np.einsum("st,egtk->egsk", self.elasticity, self._strains(grad, u)), grad, det
+
     def stress_shapes(self, coords, u_elem):
         """Stresses at the element centre for each displacement column: dict with
         ``solid_stress`` (E, 6, m) [Pa], Voigt order xx yy zz xy yz xz, of the element
         displacements ``u_elem`` (E, 120, m; six DOFs per node, translations used)."""
-        grad, _ = self._gradients(coords, _CENTRE)
-        u = u_elem.reshape(u_elem.shape[0], 20, 6, -1)[:, :, :3]
-        strain = self._strains(grad, u)[:, 0]                          # (E, 6, m)
-        return {"solid_stress": np.einsum("st,etm->esm", self.elasticity, strain)}
+        return {"solid_stress": self._stresses(coords, u_elem, _CENTRE)[0][:, 0]}
 
     def geometric_stiffness(self, coords, u_elem) -> np.ndarray:
         """k_ab (E, 20, 20, k) [N/m] of each column of ``u_elem`` (E, 120, k; six DOFs per
         node, translations used): int (grad N_a)^T sigma (grad N_b) dV of its stress
         sigma = D B u; the element's geometric stiffness is k_ab I_3 per node pair."""
-        grad, det = self._gradients(coords)
-        E = self.connectivity.shape[0]
-        u = u_elem.reshape(E, 20, 6, -1)[:, :, :3]
-        stress = np.einsum("st,egtk->egsk", self.elasticity, self._strains(grad, u))
+        stress, grad, det = self._stresses(coords, u_elem)
         sigma = np.zeros(stress.shape[:2] + (3, 3, stress.shape[3]))
         for s, (i, j) in enumerate(_VOIGT):
             sigma[:, :, i, j] = sigma[:, :, j, i] = stress[:, :, s]

@@ -228,13 +228,11 @@ def stress_shapes(model: FEModel, shapes: np.ndarray) -> dict:
     for group in model.elements:
         if not hasattr(group, "stress_shapes"):
             continue
-        conn = np.asarray(group.connectivity)
-        rows = model.dof_table[conn].reshape(conn.shape[0], -1)
-        element_shapes = np.where((rows >= 0)[:, :, None], shapes[np.maximum(rows, 0)], 0.0)
-        shapes_of_group = group.stress_shapes(model.coords, element_shapes)
+        shapes_of_group = group.stress_shapes(model.coords,
+                                              model.element_values(group.connectivity, shapes))
         if shapes_of_group:
             out.update(shapes_of_group)
-            out[f"{group.kind}_centres"] = model.coords[conn].mean(axis=1)
+            out[f"{group.kind}_centres"] = model.coords[np.asarray(group.connectivity)].mean(axis=1)
     return out
 
 

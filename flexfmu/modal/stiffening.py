@@ -126,12 +126,8 @@ def stiffening_terms(model: FEModel, modes: np.ndarray, reference: int | None,
     u[free] = spla.splu(sp.csc_matrix(K)).solve(loads[free])
     G = np.zeros((loads.shape[1], modes.shape[1], modes.shape[1]))
     for g in groups:
-        conn = np.asarray(g.connectivity)
-        rows = model.dof_table[conn].reshape(conn.shape[0], -1)            # (E, 6 nodes)
-        present = rows >= 0
-        u_e = np.where(present[:, :, None], u[np.maximum(rows, 0)], 0.0)
-        phi_e = np.where(present[:, :, None], modes[np.maximum(rows, 0)], 0.0)
-        G += g.geometric_stiffening(model.coords, u_e, phi_e)
+        G += g.geometric_stiffening(model.coords, model.element_values(g.connectivity, u),
+                                    model.element_values(g.connectivity, modes))
     G = 0.5 * (G + G.transpose(0, 2, 1))
     m = modes.shape[1]
     return Stiffening(G[:12], G[12:].reshape(interface.size, 3, m, m), interface)
