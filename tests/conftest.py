@@ -48,6 +48,11 @@ def loglog_slope(h, err):
     return float(np.polyfit(np.log(h), np.log(err), 1)[0])
 
 
+# The torque of pendulum_torque.toml raised to 1e7 N m: far beyond the linear floating
+# frame, Newton fails at t = 0.077 s on both paths, a run that stops with a clear error.
+EXTREME_TORQUE = ("offset = 1000.0, amplitude = 300.0", "offset = 1e7, amplitude = 0.0")
+
+
 def scenario_variant(tmp_path, name, *replacements) -> Path:
     """A copy of scenarios/<name> in tmp_path with text replacements (each must match)."""
     text = (SCENARIOS / name).read_text()

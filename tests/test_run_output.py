@@ -11,10 +11,7 @@ import pytest
 
 from flexfmu.cli import main
 
-from conftest import scenario_variant
-
-EXTREME = ("offset = 1000.0, amplitude = 300.0", "offset = 1e6, amplitude = 0.0")
-
+from conftest import EXTREME_TORQUE, scenario_variant
 
 def run_cli(*args):
     return subprocess.run([sys.executable, "-m", "flexfmu", "run", *map(str, args)],
@@ -46,7 +43,7 @@ def test_a_failed_run_replaces_the_earlier_set_with_a_partial_one(tmp_path, caps
     out = tmp_path / "out"
     scene = scenario_variant(tmp_path, "pendulum_torque.toml", ("end_time = 5.0", "end_time = 1.0"))
     assert main(["run", str(scene), "--out", str(out)]) == 0
-    scene.write_text(scene.read_text().replace(*EXTREME))
+    scene.write_text(scene.read_text().replace(*EXTREME_TORQUE))
     with pytest.warns(UserWarning):
         assert main(["run", str(scene), "--out", str(out)]) == 1
     assert "marked as partial" in capsys.readouterr().err

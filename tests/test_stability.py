@@ -13,7 +13,7 @@ from flexfmu.sim.plant import build_plant
 from flexfmu.sim.run import SimulationFailed, simulate
 from flexfmu.sim.watch import DeformationWarning
 
-from conftest import SCENARIOS
+from conftest import EXTREME_TORQUE, SCENARIOS
 from conftest import scenario_variant as variant
 
 
@@ -52,8 +52,7 @@ def test_step_ten_times_the_highest_mode_period(tmp_path):
 
 
 def test_extreme_torque_stops_with_a_clear_error_not_nan(tmp_path):
-    path = variant(tmp_path, "pendulum_torque.toml",
-                   ("offset = 1000.0, amplitude = 300.0", "offset = 1e6, amplitude = 0.0"))
+    path = variant(tmp_path, "pendulum_torque.toml", EXTREME_TORQUE)
     with pytest.warns(DeformationWarning, match="pendulum"):
         with pytest.raises(SimulationFailed, match="did not converge|non-finite") as info:
             simulate(load_scene(path))
@@ -110,8 +109,7 @@ def test_a_large_elastic_twist_is_reported_though_nothing_deflects(tmp_path):
 
 
 def test_failed_run_keeps_its_samples(tmp_path, capsys):
-    path = variant(tmp_path, "pendulum_torque.toml",
-                   ("offset = 1000.0, amplitude = 300.0", "offset = 1e6, amplitude = 0.0"))
+    path = variant(tmp_path, "pendulum_torque.toml", EXTREME_TORQUE)
     with pytest.warns(DeformationWarning):
         assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 1
     assert "samples so far" in capsys.readouterr().err

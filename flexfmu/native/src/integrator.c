@@ -34,7 +34,7 @@ void fx_set_coefficients(fx_instance *in)
 static fx_status solve_index1(fx_instance *in, const double *M, const double *J, double *rhs,
                               double t)
 {
-    int failed = fx_saddle_factor(&in->index1, M, J);
+    int failed = fx_saddle_factor(&in->index1, NULL, M, NULL, J);
     if (failed == 3)
         return fx_fail(in, FX_ERROR_MEMORY, "out of memory factoring [[M, J^T], [J, 0]]");
     if (failed)
@@ -147,18 +147,18 @@ static fx_status factorize(fx_instance *in, const double *M, const double *J, do
     const fx_plant *p = in->plant;
     int n = p->n;
     double c = (in->gamma / (h * in->beta)) / bprime;
-    for (int b = 0; b < p->n_bodies; ++b) { /* E on the modal blocks */
+    for (int b = 0; b < p->n_bodies; ++b) { /* E on the modal blocks, upper triangles */
         const fx_body *B = &p->bodies[b];
         int first = B->offset + B->n_dof - B->n_modes, end = B->offset + B->n_dof;
-        for (int i = first; i < end; ++i)
-            for (int j = first; j < end; ++j)
-                in->E[(size_t)i * n + j] =
-                    c * in->Kdamp[(size_t)i * n + j] + (i == j ? in->Kstiff[i] / bprime : 0.0);
+        for (int i = first; i < end; ++i) {
+            double *Ei = in->E + (size_t)i * n;
+            for (int j = i; j < end; ++j) Ei[j] = c * in->Kdamp[(size_t)i * n + j];
+            Ei[i] += in->Kstiff[i] / bprime;
+        }
     }
     in->counters.factorizations++;
     in->factors_valid = 0;
-    int failed = fx_saddle_factor(&in->index1, M, J);
-    if (!failed) failed = fx_saddle_shift(&in->iteration, &in->index1, M, in->E, J);
+    int failed = fx_saddle_factor(&in->index1, &in->iteration, M, in->E, J);
     if (failed == 3)
         return fx_fail(in, FX_ERROR_MEMORY, "out of memory factoring the iteration matrix");
     if (failed)
@@ -179,10 +179,11 @@ static void kinematics(const fx_instance *in, double h, const double *dq, const 
 {
     const fx_state *s = &in->state;
     double am = in->am, af = in->af, gamma = in->gamma, beta = in->beta;
+    double per_hb = 1.0 / (h * beta), per_af = 1.0 / (1 - af); /* divisions taken once */
     for (int i = 0; i < in->plant->n; ++i) {
-        acc[i] = (dq[i] - acc_part[i]) / (h * beta);
+        acc[i] = (dq[i] - acc_part[i]) * per_hb;
         w[i] = s->w[i] + h * (1 - gamma) * s->acc[i] + h * gamma * acc[i];
-        w_dot[i] = ((1 - am) * acc[i] + am * s->acc[i] - af * s->w_dot[i]) / (1 - af);
+        w_dot[i] = ((1 - am) * acc[i] + am * s->acc[i] - af * s->w_dot[i]) * per_af;
         dqh[i] = h * dq[i];
     }
 }
@@ -200,14 +201,13 @@ static fx_status attempt(fx_instance *in, double h, double *err)
     double *dq = in->dq, *acc_part = in->acc_part, *rhs = in->rhs, *dqh = in->dqh;
     double *acc = tr->acc, *w = tr->w, *w_dot = tr->w_dot, *lam = tr->lam;
     double *M = in->Meval, *J = in->Jeval;
+    double per_am = 1.0 / (1 - am), per_bprime = 1.0 / bprime, per_h = 1.0 / h;
     for (int i = 0; i < n; ++i) {
         acc_part[i] = s->w[i] + h * (0.5 - beta) * s->acc[i];
-        dq[i] = acc_part[i] + h * beta * ((s->w_dot[i] - am * s->acc[i]) / (1 - am));
+        dq[i] = acc_part[i] + h * beta * ((s->w_dot[i] - am * s->acc[i]) * per_am);
     }
     memcpy(lam, s->lam, (size_t)nc * sizeof(double));
-    double scale = 0;
-    for (int i = 0; i < n; ++i) scale = fmax(scale, fabs(h * dq[i]));
-    scale += 1.0;
+    double scale = h * max_abs(dq, n) + 1.0;
     int use_rate = !in->keep_factors, trusted = use_rate && s->rate_age < RATE_MAX_AGE;
     double rate = trusted ? s->newton_rate : NAN, previous = -1.0;
     int age = trusted ? s->rate_age + 1 : 0, converged = 0;
@@ -246,11 +246,11 @@ static fx_status attempt(fx_instance *in, double h, double *err)
             fx_status st = factorize(in, M, J, h, bprime, t1);
             if (st) return st;
         }
-        for (int i = 0; i < n; ++i) rhs[i] = -(in->res[i] / bprime);
+        for (int i = 0; i < n; ++i) rhs[i] = -(in->res[i] * per_bprime);
         for (int k = 0; k < nc; ++k) rhs[n + k] = -in->phi[k];
         fx_saddle_solve(&in->iteration, rhs);
         in->counters.iterations++;
-        for (int i = 0; i < n; ++i) dq[i] += rhs[i] / h;
+        for (int i = 0; i < n; ++i) dq[i] += rhs[i] * per_h;
         for (int k = 0; k < nc; ++k) lam[k] += bprime * rhs[n + k];
         double size = max_abs(rhs, n);
         if (previous >= 0 && use_rate) {

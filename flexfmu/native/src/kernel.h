@@ -116,16 +116,23 @@ struct fx_plant {
     double *frame_rate_storage;
 };
 
+/* One body's bordered block [[A_b, J_b^T], [J_b, 0]] over the constraint rows that touch
+ * it, in a fx_saddle: its order nb + t, its row stride (the order rounded up to even), and
+ * where it lies in U. */
+typedef struct {
+    int order, stride;
+    size_t U;
+} fx_bordered;
+
 /* A factored saddle-point matrix [[A, J^T], [J, 0]], A block-diagonal by bodies (saddle.c). */
 typedef struct {
     const fx_plant *p;
-    double *L;          /* the bodies' Cholesky factors U_b = L_b^T, packed block after block */
-    double *T;          /* per body the Schur complement left on the modal rows, packed */
-    double *W;          /* per body (L_b^-1 J_b^T)^T over the rows that touch it, packed */
-    double *Wpart;      /* per body W's modal columns before the modal rows' elimination */
-    double *S;          /* Cholesky factor of J A^-1 J^T (nc, nc) */
+    fx_bordered *blocks; /* per body */
+    double *U;           /* the bordered blocks eliminated (saddle.c), packed */
+    double *S;           /* L D L^T factors of J A^-1 J^T (nc rows, stride_S apart) */
+    int stride_S;
     int *rows, *n_rows; /* per body the constraint rows that touch it, and how many */
-    double *u;          /* scratch (n + nc) */
+    double *v, *y;      /* scratch: a bordered block's vector, and nc */
     int dense;          /* 1: factored whole, by LU with partial pivoting, into lu and piv */
     double *lu;         /* (n + nc)^2, allocated when first needed */
     int *piv;           /* (n + nc) row interchanges */
@@ -176,12 +183,12 @@ struct fx_instance {
     int factors_valid;       /* iteration holds the factors for the step factors_h */
     double factors_h;
     int index1_at_eval;  /* index1 holds the factors of Meval, Jeval as they are now */
-    double *E;           /* (n, n) iteration matrix - M: damping and stiffness terms */
+    double *E;           /* (n, n) iteration matrix - M: damping and stiffness terms (upper) */
     int eval_valid;      /* Meval, Jeval belong to state.q_eval (or q) */
     int markers_at_eval; /* the dynamic marker states are those at state.q_eval */
     double *dq, *acc_part, *dqh, *qtmp;
     double *Jtmp;           /* 3 n */
-    double *vtmp, *vtmp2;   /* per-body blocks: 3 m and 15 m */
+    double *vtmp, *vtmp2;   /* per-body blocks: 3 m and 12 m */
     double *ntmp;           /* a node mass's two velocity maps and rates: 6 n_dof + 6 m */
     double *Kstiff, *Kdamp; /* modal stiffness (n,) and damping (n, n) on the modal rows */
 };
@@ -189,9 +196,7 @@ struct fx_instance {
 /* saddle.c */
 fx_status fx_saddle_init(fx_saddle *s, const fx_plant *p);
 void fx_saddle_free(fx_saddle *s);
-int fx_saddle_factor(fx_saddle *s, const double *A, const double *J);
-int fx_saddle_shift(fx_saddle *d, const fx_saddle *s, const double *A, const double *E,
-                    const double *J);
+int fx_saddle_factor(fx_saddle *s, fx_saddle *d, const double *A, const double *E, const double *J);
 void fx_saddle_solve(const fx_saddle *s, double *rhs);
 
 /* linalg.c */

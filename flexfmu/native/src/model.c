@@ -70,7 +70,20 @@ void fx_marker_position(const fx_plant *p, const double *q, int k, double *out)
     to_global(body, qb, u, out);
 }
 
-/* MarkerKinematics.state: position, axes and their Jacobians for the body's velocities. */
+/* out = A skew(c), row by row: the rows of A crossed with c. */
+static void times_skew(const double *A, const double *c, double *out)
+{
+    for (int i = 0; i < 3; ++i) {
+        const double *r = A + 3 * i;
+        out[3 * i] = r[1] * c[2] - r[2] * c[1];
+        out[3 * i + 1] = r[2] * c[0] - r[0] * c[2];
+        out[3 * i + 2] = r[0] * c[1] - r[1] * c[0];
+    }
+}
+
+/* MarkerKinematics.state: position, axes and their Jacobians for the body's velocities.
+ * A marker always writes the same entries of its Jacobians (set by its body and whether it
+ * is on a node); the others keep the zeros they were allocated with. */
 void fx_evaluate_marker(fx_instance *in, const double *q, int k)
 {
     const fx_plant *p = in->plant;
@@ -86,9 +99,6 @@ void fx_evaluate_marker(fx_instance *in, const double *q, int k)
     const double *qb = body_q(p, q, mk->body), *A = qb + 3, *a = qb + 12;
     int nb = body->n_dof, m = body->n_modes, o = body->grounded ? 0 : 6;
     double u[3], Cb[9];
-    memset(s->Jp, 0, 3 * nb * sizeof(double));
-    memset(s->Jr, 0, 3 * nb * sizeof(double));
-    memset(s->Ju, 0, 9 * nb * sizeof(double));
     marker_point(mk, m, a, u);
     memcpy(Cb, mk->frame, sizeof Cb);
     if (mk->on_node) {
@@ -117,9 +127,8 @@ void fx_evaluate_marker(fx_instance *in, const double *q, int k)
             }
     }
     if (!body->grounded) {
-        double S[9], AS[9];
-        fx_skew(u, S);
-        fx_mat3_mul(A, S, AS);
+        double AS[9];
+        times_skew(A, u, AS);
         for (int i = 0; i < 3; ++i) {
             s->Jp[i * nb + i] = 1.0;
             for (int j = 0; j < 3; ++j) {
@@ -129,8 +138,7 @@ void fx_evaluate_marker(fx_instance *in, const double *q, int k)
         }
         for (int c = 0; c < 3; ++c) {
             double col[3] = {Cb[c], Cb[3 + c], Cb[6 + c]};
-            fx_skew(col, S);
-            fx_mat3_mul(A, S, AS);
+            times_skew(A, col, AS);
             for (int i = 0; i < 3; ++i)
                 for (int j = 0; j < 3; ++j) s->Ju[(c * 3 + i) * nb + 3 + j] = -AS[i * 3 + j];
         }
@@ -200,28 +208,39 @@ double fx_signal_curvature(const fx_plant *p, int k, double t)
 
 /* --- bodies (flexfmu/mbs/body.py) -------------------------------------------------------- */
 
+/* out[e] += sum_k c_k X_k[e] (e < len) over the tables X_k = X + k len, k < count: the mode
+ * sums of the invariants (a @ X_flat in BodyModel). Four tables a pass, so that out is
+ * loaded and stored once for four; the additions in the order of k all the same. */
+static void add_mode_sum(double *out, const double *X, const double *c, int count, int len)
+{
+    int k = 0;
+    for (; k + 3 < count; k += 4) {
+        const double *X0 = X + (size_t)k * len, *X1 = X0 + len, *X2 = X1 + len, *X3 = X2 + len;
+        double c0 = c[k], c1 = c[k + 1], c2 = c[k + 2], c3 = c[k + 3];
+        for (int e = 0; e < len; ++e)
+            out[e] = out[e] + c0 * X0[e] + c1 * X1[e] + c2 * X2[e] + c3 * X3[e];
+    }
+    for (; k < count; ++k) {
+        const double *Xk = X + (size_t)k * len;
+        double ck = c[k];
+        for (int e = 0; e < len; ++e) out[e] += ck * Xk[e];
+    }
+}
+
 /* BodyModel.blocks: Mvw (3, 3), J (3, 3), Mwa (3, m), dJ (m, 9) at modal coordinates a. */
 static void body_blocks(const fx_body *B, const double *a, double *Mvw, double *J, double *Mwa,
                         double *dJ)
 {
     int m = B->n_modes;
-    for (int e = 0; e < 9; ++e) {
-        Mvw[e] = B->A0[e];
-        J[e] = B->J0[e];
-    }
-    for (int e = 0; e < 3 * m; ++e) Mwa[e] = B->Sr[e];
+    memcpy(Mvw, B->A0, 9 * sizeof(double));
+    memcpy(J, B->J0, 9 * sizeof(double));
+    memcpy(Mwa, B->Sr, (size_t)3 * m * sizeof(double));
     memcpy(dJ, B->Bq, (size_t)9 * m * sizeof(double)); /* dJ = B + sum_k a_k C_k */
-    for (int k = 0; k < m; ++k) {
-        const double *Ck = B->Cq + (size_t)k * m * 9, *Dk = B->Dq + (size_t)k * 3 * m;
-        double ak = a[k];
-        for (int e = 0; e < 9 * m; ++e) dJ[e] += ak * Ck[e];
-        for (int e = 0; e < 3 * m; ++e) Mwa[e] += ak * Dk[e];
-    }
+    add_mode_sum(dJ, B->Cq, a, m, 9 * m);
+    add_mode_sum(Mwa, B->Dq, a, m, 3 * m);
+    add_mode_sum(Mvw, B->Aq, a, m, 9);
     for (int l = 0; l < m; ++l) /* J = J0 + sum_l a_l (B_l + C(a)_l / 2) */
-        for (int e = 0; e < 9; ++e) {
-            J[e] += a[l] * (0.5 * (B->Bq[l * 9 + e] + dJ[l * 9 + e]));
-            Mvw[e] += a[l] * B->Aq[l * 9 + e];
-        }
+        for (int e = 0; e < 9; ++e) J[e] += a[l] * (0.5 * (B->Bq[l * 9 + e] + dJ[l * 9 + e]));
 }
 
 /* BodyModel.mass_matrix, inertia_forces, gravity_forces and elastic_forces of one body,
@@ -281,16 +300,12 @@ static void body_terms(fx_instance *in, int b, const double *q, const double *w,
         if (!w) return;
         const double *rd = wb, *om = wb + 3, *ad = wb + 6;
         double vb[3], Mvw_dot[9] = {0}, J_dot[9] = {0}, p_v_rot[3], p_w[3], t1[3], t2[3], t3[3];
-        double *Mwa_dot = in->vtmp2 + 9 * m; /* (3, m), then om ad^T (3, m) */
+        double *Mwa_dot = in->vtmp2 + 9 * m; /* (3, m) */
         fx_mat3_tvec(A, rd, vb);
         for (int e = 0; e < 3 * m; ++e) Mwa_dot[e] = 0.0;
-        for (int k = 0; k < m; ++k) {
-            for (int e = 0; e < 9; ++e) {
-                Mvw_dot[e] += ad[k] * B->Aq[k * 9 + e];
-                J_dot[e] += ad[k] * dJ[k * 9 + e];
-            }
-            for (int e = 0; e < 3 * m; ++e) Mwa_dot[e] += ad[k] * B->Dq[k * 3 * m + e];
-        }
+        add_mode_sum(Mvw_dot, B->Aq, ad, m, 9);
+        add_mode_sum(J_dot, dJ, ad, m, 9);
+        add_mode_sum(Mwa_dot, B->Dq, ad, m, 3 * m);
         for (int i = 0; i < 3; ++i) {
             p_v_rot[i] = Mvw[i * 3] * om[0] + Mvw[i * 3 + 1] * om[1] + Mvw[i * 3 + 2] * om[2];
             p_w[i] = Mvw[i] * vb[0] + Mvw[3 + i] * vb[1] + Mvw[6 + i] * vb[2] + J[i * 3] * om[0] +
@@ -321,22 +336,25 @@ static void body_terms(fx_instance *in, int b, const double *q, const double *w,
             f[o + 3 + i] -= h;
         }
         /* h[6:] = -St^T (om x vb) + Mwa_dot^T om - dT/da, with dT/da_k = Aq_k : (vb om^T)
-         * + dJ_k : (om om^T) / 2 + Dq_k : (om ad^T), the products formed once */
-        double vb_om[9], om_om[9], *om_ad = Mwa_dot + 3 * m; /* (3, m) */
-        for (int i = 0; i < 3; ++i) {
+         * + dJ_k : (om om^T) / 2 + Dq_k : (om ad^T), the first two products formed once */
+        double vb_om[9], om_om[9];
+        for (int i = 0; i < 3; ++i)
             for (int j = 0; j < 3; ++j) {
                 vb_om[i * 3 + j] = vb[i] * om[j];
                 om_om[i * 3 + j] = 0.5 * om[i] * om[j];
             }
-            for (int l = 0; l < m; ++l) om_ad[i * m + l] = om[i] * ad[l];
-        }
         for (int k = 0; k < m; ++k) {
             const double *Aqk = B->Aq + k * 9, *dJk = dJ + k * 9, *Dqk = B->Dq + k * 3 * m;
             double h = 0, dT = 0;
             for (int i = 0; i < 3; ++i)
                 h += -B->St[i * m + k] * omvb[i] + Mwa_dot[i * m + k] * om[i];
             for (int e = 0; e < 9; ++e) dT += Aqk[e] * vb_om[e] + dJk[e] * om_om[e];
-            for (int e = 0; e < 3 * m; ++e) dT += Dqk[e] * om_ad[e];
+            for (int i = 0; i < 3; ++i) { /* Dq_k : (om ad^T), as three sums over the modes */
+                const double *Dki = Dqk + i * m;
+                double s = 0;
+                for (int l = 0; l < m; ++l) s += Dki[l] * ad[l];
+                dT += om[i] * s;
+            }
             f[o + 6 + k] -= h - dT;
         }
         if (p->gravity_on) { /* V = -g . (m r + A S(a)), S(a) = S0 + St a */

@@ -3,19 +3,21 @@
  * (index-1 accelerations) or M + E, E = gamma'/beta' D + K/beta' (the Newton iteration
  * matrix).
  *
- * Factored by blocks: A_b = L_b L_b^T (Cholesky, stored as U_b = L_b^T), W_b = L_b^-1 J_b^T
- * over the constraint rows that touch body b, and the Schur complement
- * S = J A^-1 J^T = sum_b W_b^T W_b = L_S L_S^T. Then u = L^-1 f, y = S^-1 (W^T u - g),
- * x = L^-T (u - W y). The cost grows with the bodies and the constraint rows, not with the
- * cube of all unknowns; no pivoting is needed, since both A and S are positive definite
- * when the constraints are independent.
+ * Factored body by body. The bordered block K_b = [[A_b, J_b^T], [J_b, 0]] over the
+ * constraint rows that touch body b is eliminated on A_b's pivots without square roots,
+ * A_b = L_b D_b L_b^T: its rows then hold L_b^T and, beside it, D_b^-1 L_b^-1 J_b^T, and its
+ * corner holds -J_b A_b^-1 J_b^T (the LDL^T factorization of a quasi-definite matrix:
+ * Vanderbei, SIAM J. Optim. 5 (1995) 100-113). The corners add up to the constraints'
+ * Schur complement S = J A^-1 J^T = L_S D_S L_S^T. Then y = S^-1 (J A^-1 f - g) and
+ * x = A^-1 (f - J^T y), both through the bodies' factors. The cost grows with the bodies
+ * and the constraint rows, not with the cube of all unknowns; no pivoting is needed, since
+ * both A and S are positive definite when the constraints are independent.
  *
  * E lies in the modal rows and columns of each body, which come last in its block: the
- * factors of M and M + E share the rows above them. So each factorization keeps the part of
- * the elimination that reaches the modal rows (the trailing Schur complement and the
- * partial W), and fx_saddle_shift factors [[M + E, J^T], [J, 0]] from there. The Newton
- * iteration matrix is always formed so, from the factors of M at the same positions, which
- * the input jump of the next step then uses as they are.
+ * factors of M and M + E share the rows above them. So the two are factored together:
+ * K_b's rigid pivots once, then the modal pivots of K_b and of a copy with E added. The
+ * Newton iteration matrix is always formed so, beside the factors of M at the same
+ * positions, which the input jump of the next step then uses as they are.
  *
  * Where round-off leaves a pivot of A or S that is not positive (an ill-conditioned step:
  * light bodies, long steps, many constraints), the whole matrix is factored by LU with
@@ -26,42 +28,70 @@
 
 #include "kernel.h"
 
-/* Rows [from, to) of the in-place right-looking Cholesky A = U^T U of the n x n row-major a
- * (upper triangle read and overwritten by U; its diagonal holds 1 / U_kk, so that the
- * solves multiply): row k of U, then its outer product taken from the rows below, two rows
- * at a time along contiguous rows. 0, or 1 if not positive definite. */
-static int cholesky_rows(double *a, int n, int from, int to)
+/* Pivots [from, to) of the square-root-free Cholesky elimination (A = L D L^T, Golub &
+ * Van Loan, sec. 4.1.2) of the symmetric order x order matrix a, whose rows lie `stride`
+ * apart (stride even; the upper triangle is read, the entries left of the diagonal are
+ * scratch). The rows below a pivot are updated with its row as it stands,
+ * a_ij -= (a_ki / d_k) a_kj; then the row is divided by d_k and 1 / d_k is kept on the
+ * diagonal, so that the solves multiply. Without square roots a pivot waits on one
+ * division only. The pivots are taken two at a time: the second one's row is updated by
+ * the first, and then both update the rows below in one pass, two rows and two columns at
+ * a time from an even column, so that no loop has a remainder (the same operations in the
+ * same order as one pivot after the other, with half the loads and stores). The rows after
+ * `to` are left with the Schur complement of the pivots taken. 0, or 1 if a pivot is not
+ * positive. */
+static int eliminate(double *a, int order, int stride, int from, int to)
 {
-    for (int k = from; k < to; ++k) {
-        double *rk = a + (size_t)k * n;
+    for (int k = from; k < to; k += 2) {
+        int pair = k + 1 < to;
+        double *rk = a + (size_t)k * stride, *rl = pair ? rk + stride : rk; /* il = 0: no part */
         if (!(rk[k] > 0.0)) return 1;
-        double inv = 1.0 / sqrt(rk[k]);
-        rk[k] = inv;
-        for (int j = k + 1; j < n; ++j) rk[j] *= inv;
-        int i = k + 1;
-        for (; i + 1 < n; i += 2) {
-            double *ri = a + (size_t)i * n, *rn = ri + n, f = rk[i], g = rk[i + 1];
-            ri[i] -= f * rk[i];
-            for (int j = i + 1; j < n; ++j) {
-                double r = rk[j];
-                ri[j] -= f * r;
-                rn[j] -= g * r;
+        double ik = 1.0 / rk[k], il = 0.0;
+        rk[k] = ik;
+        if (pair) { /* row k + 1 by pivot k, then pivot k + 1 */
+            double f = rk[k + 1] * ik;
+            for (int j = k + 1; j < order; ++j) rl[j] -= f * rk[j];
+            if (!(rl[k + 1] > 0.0)) return 1;
+            il = 1.0 / rl[k + 1];
+            rl[k + 1] = il;
+        }
+        int i = k + 1 + pair;
+        for (; i + 1 < order; i += 2) {
+            double *ri = a + (size_t)i * stride, *rn = ri + stride;
+            double fi = rk[i] * ik, fn = rk[i + 1] * ik, gi = rl[i] * il, gn = rl[i + 1] * il;
+            for (int j = i & ~1; j < stride; j += 2) {
+                double a0 = rk[j], a1 = rk[j + 1], b0 = rl[j], b1 = rl[j + 1];
+                ri[j] = ri[j] - fi * a0 - gi * b0;
+                ri[j + 1] = ri[j + 1] - fi * a1 - gi * b1;
+                rn[j] = rn[j] - fn * a0 - gn * b0;
+                rn[j + 1] = rn[j + 1] - fn * a1 - gn * b1;
             }
         }
-        if (i < n) a[(size_t)i * n + i] -= rk[i] * rk[i];
+        if (i < order) {
+            double *ri = a + (size_t)i * stride;
+            ri[i] = ri[i] - (rk[i] * ik) * rk[i] - (rl[i] * il) * rl[i];
+        }
+        for (int j = k + 1; j < order; ++j) rk[j] *= ik;
+        if (pair)
+            for (int j = k + 2; j < order; ++j) rl[j] *= il;
     }
     return 0;
 }
 
-/* Columns [from, to) of U^T z = b in place (U upper, n x n, 1 / U_kk on its diagonal),
- * contiguous in U's rows. */
-static void forward_rows(const double *U, int n, double *b, int from, int to)
+/* L z = v over the pivots [0, to) of eliminate()'s factor (L unit lower, its rows those
+ * of U = L^T), then z divided by D: into v[0, to); the products with z are taken from
+ * v[to, order). v has `stride` entries, zero past the order; the updates run in pairs
+ * from an even index (v[k] among them is set after). */
+static void forward(const double *U, int stride, int to, double *v)
 {
-    for (int k = from; k < to; ++k) {
-        const double *rk = U + (size_t)k * n;
-        double z = b[k] * rk[k];
-        b[k] = z;
-        for (int i = k + 1; i < n; ++i) b[i] -= rk[i] * z;
+    for (int k = 0; k < to; ++k) {
+        const double *rk = U + (size_t)k * stride;
+        double z = v[k];
+        for (int i = (k + 1) & ~1; i < stride; i += 2) {
+            v[i] -= rk[i] * z;
+            v[i + 1] -= rk[i + 1] * z;
+        }
+        v[k] = z * rk[k];
     }
 }
 
@@ -78,38 +108,34 @@ static double dot(const double *a, const double *b, int n)
     return s0 + s1;
 }
 
-/* U z = b in place. */
-static void backward(const double *U, int n, double *b)
+/* U z = v over the pivots [0, to) (U = L^T, unit upper), with v[to, order) given: z into
+ * v[0, to). First every row's products with the given entries, then the triangle column
+ * by column (z_k, then its products off the rows above it): so no load of v waits on a
+ * store of it just made, as a sum along a row over the newest z would. */
+static void backward(const double *U, int order, int stride, int to, double *v)
 {
-    for (int i = n - 1; i >= 0; --i) {
-        const double *ri = U + (size_t)i * n;
-        b[i] = (b[i] - dot(ri + i + 1, b + i + 1, n - i - 1)) * ri[i];
+    for (int k = 0; k < to; ++k) v[k] -= dot(U + (size_t)k * stride + to, v + to, order - to);
+    for (int k = to - 1; k > 0; --k) {
+        double z = v[k];
+        for (int i = 0; i < k; ++i) v[i] -= U[(size_t)i * stride + k] * z;
     }
 }
 
 /* The body of marker k (-1: ground). */
 static int marker_body(const fx_plant *p, int k) { return k < 0 ? -1 : p->markers[k].body; }
 
+/* The modal rows of body b's block start at r0 = n_dof - n_modes. */
+static int first_modal(const fx_body *B) { return B->n_dof - B->n_modes; }
+
 fx_status fx_saddle_init(fx_saddle *s, const fx_plant *p)
 {
     memset(s, 0, sizeof *s);
     s->p = p;
-    size_t blocks = 0, modal = 0, nc = (size_t)p->n_active;
-    for (int b = 0; b < p->n_bodies; ++b) {
-        size_t nb = (size_t)p->bodies[b].n_dof, m = (size_t)p->bodies[b].n_modes;
-        blocks += nb * nb;
-        modal += m * m;
-    }
-    s->L = calloc(blocks + 1, sizeof(double));
-    s->T = calloc(modal + 1, sizeof(double));
-    s->W = calloc((size_t)p->n * nc + 1, sizeof(double));
-    s->Wpart = calloc((size_t)p->n * nc + 1, sizeof(double));
-    s->S = calloc(nc * nc + 1, sizeof(double));
+    size_t nc = (size_t)p->n_active;
     s->rows = calloc((size_t)p->n_bodies * nc + 1, sizeof(int));
     s->n_rows = calloc((size_t)p->n_bodies + 1, sizeof(int));
-    s->u = calloc((size_t)p->n + nc + 1, sizeof(double));
-    if (!(s->L && s->T && s->W && s->Wpart && s->S && s->rows && s->n_rows && s->u))
-        return FX_ERROR_MEMORY;
+    s->blocks = calloc((size_t)p->n_bodies + 1, sizeof(fx_bordered));
+    if (!(s->rows && s->n_rows && s->blocks)) return FX_ERROR_MEMORY;
     /* the rows that touch body b: those of the joints with a marker on it */
     for (int r = 0; r < p->n_active; ++r)
         for (int k = 0; k < p->n_joints; ++k) {
@@ -120,6 +146,22 @@ fx_status fx_saddle_init(fx_saddle *s, const fx_plant *p)
             for (int b = 0; b < p->n_bodies; ++b)
                 if (b == bi || b == bj) s->rows[(size_t)b * nc + s->n_rows[b]++] = r;
         }
+    size_t U = 0;
+    int widest = 0;
+    for (int b = 0; b < p->n_bodies; ++b) {
+        fx_bordered *B = &s->blocks[b];
+        B->order = p->bodies[b].n_dof + s->n_rows[b];
+        B->stride = B->order + (B->order & 1);
+        B->U = U;
+        U += (size_t)B->order * B->stride;
+        if (B->stride > widest) widest = B->stride;
+    }
+    s->stride_S = (int)nc + (int)(nc & 1);
+    s->U = calloc(U + 1, sizeof(double));
+    s->S = calloc(nc * (size_t)s->stride_S + 1, sizeof(double));
+    s->v = calloc((size_t)widest + nc + 2, sizeof(double));
+    if (!(s->U && s->S && s->v)) return FX_ERROR_MEMORY;
+    s->y = s->v + widest;
     return FX_OK;
 }
 
@@ -127,33 +169,43 @@ void fx_saddle_free(fx_saddle *s)
 {
     free(s->lu);
     free(s->piv);
-    free(s->L);
-    free(s->T);
-    free(s->W);
-    free(s->Wpart);
+    free(s->U);
     free(s->S);
+    free(s->v);
     free(s->rows);
     free(s->n_rows);
-    free(s->u);
+    free(s->blocks);
 }
 
-/* The modal rows of body b's block start at r0 = n_dof - n_modes. */
-static int first_modal(const fx_body *B) { return B->n_dof - B->n_modes; }
-
-/* Factor L's block nb from row r0 on, W's rows from column r0 on (W and Wpart at body b),
- * and add the body's W_b^T W_b to S. */
-static int finish_body(fx_saddle *s, int b, double *L, double *W)
+/* K_b from the upper triangle of A's block of body b and J's columns of it. */
+static void border(const fx_saddle *s, int b, const double *A, const double *J, double *K)
 {
     const fx_plant *p = s->p;
-    int nc = p->n_active, nb = p->bodies[b].n_dof, r0 = first_modal(&p->bodies[b]);
-    int t = s->n_rows[b];
-    const int *rows = s->rows + (size_t)b * nc;
-    if (cholesky_rows(L, nb, r0, nb)) return 1;
-    for (int j = 0; j < t; ++j) forward_rows(L, nb, W + (size_t)j * nb, r0, nb);
-    for (int a = 0; a < t; ++a) /* S += W_b^T W_b (upper triangle) */
+    const fx_bordered *B = &s->blocks[b];
+    int n = p->n, o = p->bodies[b].offset, nb = p->bodies[b].n_dof, t = s->n_rows[b];
+    const int *rows = s->rows + (size_t)b * p->n_active;
+    memset(K, 0, (size_t)B->order * B->stride * sizeof(double));
+    for (int i = 0; i < nb; ++i) {
+        double *Ki = K + (size_t)i * B->stride;
+        const double *Ai = A + (size_t)(o + i) * n + o;
+        for (int j = i; j < nb; ++j) Ki[j] = Ai[j];
+    }
+    for (int j = 0; j < t; ++j) {
+        const double *Jj = J + (size_t)rows[j] * n + o;
+        for (int i = 0; i < nb; ++i) K[(size_t)i * B->stride + nb + j] = Jj[i];
+    }
+}
+
+/* Add K_b's corner, -J_b A_b^-1 J_b^T once its pivots are taken, to S (upper triangle). */
+static void add_corner(fx_saddle *s, int b, const double *K)
+{
+    const fx_bordered *B = &s->blocks[b];
+    int nb = s->p->bodies[b].n_dof, t = s->n_rows[b];
+    const int *rows = s->rows + (size_t)b * s->p->n_active;
+    for (int a = 0; a < t; ++a)
         for (int c = a; c < t; ++c)
-            s->S[(size_t)rows[a] * nc + rows[c]] += dot(W + (size_t)a * nb, W + (size_t)c * nb, nb);
-    return 0;
+            s->S[(size_t)rows[a] * s->stride_S + rows[c]] -=
+                K[(size_t)(nb + a) * B->stride + nb + c];
 }
 
 /* [[A + E, J^T], [J, 0]] (the upper triangles of A's and E's body blocks; E NULL: none)
@@ -219,86 +271,52 @@ static void dense_solve(const fx_saddle *s, double *rhs)
                  a[(size_t)i * N + i];
 }
 
-/* The block factorization: 0, or 1 if a block of A, 2 if S, is not positive definite. */
-static int block_factor(fx_saddle *s, const double *A, const double *J)
+/* The block factors of [[A, J^T], [J, 0]] into s and, given d, of [[A + E, J^T], [J, 0]]
+ * into d: K_b's rigid pivots once, then the modal pivots of K_b and of a copy with E added
+ * to its modal rows, and the factors of each S. 0, or 1 if a pivot is not positive. */
+static int block_factor(fx_saddle *s, fx_saddle *d, const double *A, const double *E,
+                        const double *J)
 {
     const fx_plant *p = s->p;
-    int n = p->n, nc = p->n_active;
-    double *L = s->L, *W = s->W, *T = s->T, *Wpart = s->Wpart;
-    memset(s->S, 0, (size_t)nc * nc * sizeof(double));
+    int n = p->n, nc = p->n_active, count = d ? 2 : 1;
+    double *S[2] = {s->S, d ? d->S : NULL};
+    for (int c = 0; c < count; ++c) memset(S[c], 0, (size_t)nc * s->stride_S * sizeof(double));
     for (int b = 0; b < p->n_bodies; ++b) {
-        int o = p->bodies[b].offset, nb = p->bodies[b].n_dof, m = p->bodies[b].n_modes;
-        int r0 = nb - m, t = s->n_rows[b];
-        const int *rows = s->rows + (size_t)b * nc;
-        for (int i = 0; i < nb; ++i)
-            memcpy(L + (size_t)i * nb, A + (size_t)(o + i) * n + o, (size_t)nb * sizeof(double));
-        if (cholesky_rows(L, nb, 0, r0)) return 1;
-        for (int i = 0; i < m; ++i) /* the Schur complement the modal rows are left with */
-            memcpy(T + (size_t)i * m, L + (size_t)(r0 + i) * nb + r0, (size_t)m * sizeof(double));
-        for (int j = 0; j < t; ++j) { /* W_b^T (t, nb): rows L_b^-1 J_r^T */
-            double *Wj = W + (size_t)j * nb;
-            memcpy(Wj, J + (size_t)rows[j] * n + o, (size_t)nb * sizeof(double));
-            forward_rows(L, nb, Wj, 0, r0);
-            memcpy(Wpart + (size_t)j * m, Wj + r0, (size_t)m * sizeof(double));
+        const fx_bordered *B = &s->blocks[b];
+        int m = p->bodies[b].n_modes, r0 = first_modal(&p->bodies[b]);
+        int nb = p->bodies[b].n_dof, first = p->bodies[b].offset + r0;
+        double *K[2] = {s->U + B->U, d ? d->U + B->U : NULL};
+        border(s, b, A, J, K[0]);
+        if (eliminate(K[0], B->order, B->stride, 0, r0)) return 1;
+        if (d) {
+            memcpy(K[1], K[0], (size_t)B->order * B->stride * sizeof(double));
+            for (int i = 0; i < m; ++i)
+                for (int j = i; j < m; ++j)
+                    K[1][(size_t)(r0 + i) * B->stride + r0 + j] +=
+                        E[(size_t)(first + i) * n + first + j];
         }
-        if (finish_body(s, b, L, W)) return 1;
-        L += (size_t)nb * nb;
-        W += (size_t)nb * t;
-        T += (size_t)m * m;
-        Wpart += (size_t)m * t;
+        for (int c = 0; c < count; ++c)
+            if (eliminate(K[c], B->order, B->stride, r0, nb)) return 1;
+        add_corner(s, b, K[0]);
+        if (d) add_corner(d, b, K[1]);
     }
-    return nc && cholesky_rows(s->S, nc, 0, nc) ? 2 : 0;
+    for (int c = 0; c < count && nc; ++c)
+        if (eliminate(S[c], nc, s->stride_S, 0, nc)) return 1;
+    return 0;
 }
 
-/* Factor with A (n, n), of which the upper triangles of the bodies' diagonal blocks are
- * read, and J (nc, n): by blocks, or where a pivot is not positive, whole.
- * Returns 0, 2 if the matrix is singular (dependent rows), 3 if memory is short. */
-int fx_saddle_factor(fx_saddle *s, const double *A, const double *J)
+/* Factor [[A, J^T], [J, 0]] into s and, given d, [[A + E, J^T], [J, 0]] into d (the Newton
+ * iteration matrix beside the index-1 one). Of A (n, n) the upper triangles of the bodies'
+ * diagonal blocks are read, of E those of their modal blocks (it is zero elsewhere); J is
+ * (nc, n). By blocks, or where a pivot is not positive, whole. Returns 0, 2 if a matrix is
+ * singular (dependent rows), 3 if memory is short. */
+int fx_saddle_factor(fx_saddle *s, fx_saddle *d, const double *A, const double *E, const double *J)
 {
     s->dense = 0;
-    return block_factor(s, A, J) ? dense_factor(s, A, NULL, J) : 0;
-}
-
-/* The block factors of [[A + E, J^T], [J, 0]] into d from those of [[A, J^T], [J, 0]] in
- * s, as block_factor returns. */
-static int block_shift(fx_saddle *d, const fx_saddle *s, const double *E)
-{
-    const fx_plant *p = s->p;
-    int n = p->n, nc = p->n_active;
-    double *L = d->L, *W = d->W;
-    const double *T = s->T, *Wpart = s->Wpart;
-    memset(d->S, 0, (size_t)nc * nc * sizeof(double));
-    for (int b = 0; b < p->n_bodies; ++b) {
-        int nb = p->bodies[b].n_dof, m = p->bodies[b].n_modes, r0 = nb - m, t = s->n_rows[b];
-        int first = p->bodies[b].offset + r0;
-        size_t block = (size_t)nb * nb, offset = (size_t)(L - d->L);
-        memcpy(L, s->L + offset, block * sizeof(double));
-        for (int i = 0; i < m; ++i)
-            for (int j = i; j < m; ++j)
-                L[(size_t)(r0 + i) * nb + r0 + j] =
-                    T[(size_t)i * m + j] + E[(size_t)(first + i) * n + first + j];
-        for (int j = 0; j < t; ++j) {
-            double *Wj = W + (size_t)j * nb;
-            memcpy(Wj, s->W + (size_t)(W - d->W) + (size_t)j * nb, (size_t)r0 * sizeof(double));
-            memcpy(Wj + r0, Wpart + (size_t)j * m, (size_t)m * sizeof(double));
-        }
-        if (finish_body(d, b, L, W)) return 1;
-        L += block;
-        W += (size_t)nb * t;
-        T += (size_t)m * m;
-        Wpart += (size_t)m * t;
-    }
-    return nc && cholesky_rows(d->S, nc, 0, nc) ? 2 : 0;
-}
-
-/* The factors of [[A + E, J^T], [J, 0]] into d, from those of [[A, J^T], [J, 0]] in s (or,
- * where those are whole or a pivot is not positive, from A, E and J); E (n, n) is read in
- * the modal blocks of the bodies only (it is zero elsewhere). Returns as fx_saddle_factor. */
-int fx_saddle_shift(fx_saddle *d, const fx_saddle *s, const double *A, const double *E,
-                    const double *J)
-{
-    d->dense = 0;
-    return s->dense || block_shift(d, s, E) ? dense_factor(d, A, E, J) : 0;
+    if (d) d->dense = 0;
+    if (!block_factor(s, d, A, E, J)) return 0;
+    int failed = dense_factor(s, A, NULL, J);
+    return failed || !d ? failed : dense_factor(d, A, E, J);
 }
 
 /* Solve with the factors; rhs = [f (n); g (nc)] is overwritten by [x; y]. */
@@ -309,35 +327,32 @@ void fx_saddle_solve(const fx_saddle *s, double *rhs)
         return;
     }
     const fx_plant *p = s->p;
-    int n = p->n, nc = p->n_active;
-    double *y = s->u, *g = rhs + n;
-    const double *L = s->L, *W = s->W;
+    int nc = p->n_active;
+    double *v = s->v, *y = s->y, *g = rhs + p->n;
     for (int r = 0; r < nc; ++r) y[r] = -g[r];
-    for (int b = 0; b < p->n_bodies; ++b) { /* u = L^-1 f; y = W^T u - g */
+    for (int b = 0; b < p->n_bodies; ++b) { /* u = D^-1 L^-1 f; y = J A^-1 f - g */
+        const fx_bordered *B = &s->blocks[b];
         int o = p->bodies[b].offset, nb = p->bodies[b].n_dof, t = s->n_rows[b];
         const int *rows = s->rows + (size_t)b * nc;
-        forward_rows(L, nb, rhs + o, 0, nb);
-        for (int j = 0; j < t; ++j) y[rows[j]] += dot(W + (size_t)j * nb, rhs + o, nb);
-        L += (size_t)nb * nb;
-        W += (size_t)nb * t;
+        memcpy(v, rhs + o, (size_t)nb * sizeof(double));
+        memset(v + nb, 0, (size_t)(B->stride - nb) * sizeof(double));
+        forward(s->U + B->U, B->stride, nb, v);
+        memcpy(rhs + o, v, (size_t)nb * sizeof(double));
+        for (int j = 0; j < t; ++j) y[rows[j]] -= v[nb + j];
     }
     if (nc) {
-        forward_rows(s->S, nc, y, 0, nc);
-        backward(s->S, nc, y);
+        if (s->stride_S > nc) y[nc] = 0.0;
+        forward(s->S, s->stride_S, nc, y);
+        backward(s->S, nc, s->stride_S, nc, y);
     }
-    L = s->L;
-    W = s->W;
-    for (int b = 0; b < p->n_bodies; ++b) { /* x = L^-T (u - W y) */
+    for (int b = 0; b < p->n_bodies; ++b) { /* x = L^-T (u - D^-1 L^-1 J^T y) */
+        const fx_bordered *B = &s->blocks[b];
         int o = p->bodies[b].offset, nb = p->bodies[b].n_dof, t = s->n_rows[b];
         const int *rows = s->rows + (size_t)b * nc;
-        for (int j = 0; j < t; ++j) {
-            const double *Wj = W + (size_t)j * nb;
-            double yj = y[rows[j]];
-            for (int i = 0; i < nb; ++i) rhs[o + i] -= Wj[i] * yj;
-        }
-        backward(L, nb, rhs + o);
-        L += (size_t)nb * nb;
-        W += (size_t)nb * t;
+        memcpy(v, rhs + o, (size_t)nb * sizeof(double));
+        for (int j = 0; j < t; ++j) v[nb + j] = y[rows[j]];
+        backward(s->U + B->U, B->order, B->stride, nb, v);
+        memcpy(rhs + o, v, (size_t)nb * sizeof(double));
     }
     memcpy(g, y, (size_t)nc * sizeof(double));
 }
