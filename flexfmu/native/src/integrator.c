@@ -15,8 +15,7 @@
 static double max_abs(const double *v, int n)
 {
     double m = 0.0;
-    for (int i = 0; i < n; ++i)
-        if (fabs(v[i]) > m) m = fabs(v[i]);
+    for (int i = 0; i < n; ++i) m = fabs(v[i]) > m ? fabs(v[i]) : m;
     return m;
 }
 
@@ -221,12 +220,12 @@ static fx_status attempt(fx_instance *in, double h, double *err)
         fx_constraints(in, t1, in->inputs, in->phi, J);
         in->index1_at_eval = 0;
         double check = 0;
-        for (int b = 0; b < p->n_bodies; ++b) { /* M w_dot - f + J^T lambda; M by blocks */
-            int o = p->bodies[b].offset, nb = p->bodies[b].n_dof;
-            for (int i = o; i < o + nb; ++i) {
-                double r = -in->f[i];
-                for (int c = o; c < o + nb; ++c) r += M[(size_t)i * n + c] * w_dot[c];
-                in->res[i] = r;
+        for (int i = 0; i < n; ++i) in->res[i] = -in->f[i];
+        for (int b = 0; b < p->n_bodies; ++b) { /* M w_dot - f + J^T lambda; M by blocks, */
+            int o = p->bodies[b].offset, nb = p->bodies[b].n_dof; /* column by column */
+            for (int c = o; c < o + nb; ++c) {
+                const double *Mc = M + (size_t)c * n; /* row c = column c: M is symmetric */
+                for (int i = o; i < o + nb; ++i) in->res[i] += Mc[i] * w_dot[c];
             }
         }
         for (int k = 0; k < nc; ++k) {

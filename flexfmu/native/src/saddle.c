@@ -47,13 +47,14 @@ static int eliminate(double *a, int order, int stride, int from, int to)
         double *rk = a + (size_t)k * stride, *rl = pair ? rk + stride : rk; /* il = 0: no part */
         if (!(rk[k] > 0.0)) return 1;
         double ik = 1.0 / rk[k], il = 0.0;
-        rk[k] = ik;
         if (pair) { /* row k + 1 by pivot k, then pivot k + 1 */
             double f = rk[k + 1] * ik;
-            for (int j = k + 1; j < order; ++j) rl[j] -= f * rk[j];
+            for (int j = k & ~1; j < stride; j += 2) {
+                rl[j] -= f * rk[j];
+                rl[j + 1] -= f * rk[j + 1];
+            }
             if (!(rl[k + 1] > 0.0)) return 1;
             il = 1.0 / rl[k + 1];
-            rl[k + 1] = il;
         }
         int i = k + 1 + pair;
         for (; i + 1 < order; i += 2) {
@@ -71,27 +72,33 @@ static int eliminate(double *a, int order, int stride, int from, int to)
             double *ri = a + (size_t)i * stride;
             ri[i] = ri[i] - (rk[i] * ik) * rk[i] - (rl[i] * il) * rl[i];
         }
-        for (int j = k + 1; j < order; ++j) rk[j] *= ik;
-        if (pair)
-            for (int j = k + 2; j < order; ++j) rl[j] *= il;
+        for (int j = k & ~1; j < stride; ++j) rk[j] *= ik; /* the rows divided by their pivots */
+        rk[k] = ik;
+        if (pair) {
+            for (int j = k & ~1; j < stride; ++j) rl[j] *= il;
+            rl[k + 1] = il;
+        }
     }
     return 0;
 }
 
 /* L z = v over the pivots [0, to) of eliminate()'s factor (L unit lower, its rows those
  * of U = L^T), then z divided by D: into v[0, to); the products with z are taken from
- * v[to, order). v has `stride` entries, zero past the order; the updates run in pairs
- * from an even index (v[k] among them is set after). */
+ * v[to, order). v has `stride` entries, zero past the order. Two pivots a pass, as
+ * eliminate() takes them: z_k, then z_k+1 from it, then both off the entries below in
+ * pairs from the even index k (v[k], v[k + 1] among them are set after). */
 static void forward(const double *U, int stride, int to, double *v)
 {
-    for (int k = 0; k < to; ++k) {
-        const double *rk = U + (size_t)k * stride;
-        double z = v[k];
-        for (int i = (k + 1) & ~1; i < stride; i += 2) {
-            v[i] -= rk[i] * z;
-            v[i + 1] -= rk[i + 1] * z;
+    for (int k = 0; k < to; k += 2) {
+        int pair = k + 1 < to;
+        const double *rk = U + (size_t)k * stride, *rl = pair ? rk + stride : rk;
+        double z0 = v[k], z1 = pair ? v[k + 1] - rk[k + 1] * z0 : 0.0;
+        for (int i = k; i < stride; i += 2) {
+            v[i] = v[i] - rk[i] * z0 - rl[i] * z1;
+            v[i + 1] = v[i + 1] - rk[i + 1] * z0 - rl[i + 1] * z1;
         }
-        v[k] = z * rk[k];
+        v[k] = z0 * rk[k];
+        if (pair) v[k + 1] = z1 * rl[k + 1];
     }
 }
 
@@ -109,15 +116,19 @@ static double dot(const double *a, const double *b, int n)
 }
 
 /* U z = v over the pivots [0, to) (U = L^T, unit upper), with v[to, order) given: z into
- * v[0, to). First every row's products with the given entries, then the triangle column
- * by column (z_k, then its products off the rows above it): so no load of v waits on a
- * store of it just made, as a sum along a row over the newest z would. */
+ * v[0, to). First every row's products with the given entries, then the triangle by
+ * columns, two at a time (z_k, z_k-1 from it, then both off the rows above): so no load
+ * of v waits on a store of it just made, as a sum along a row over the newest z would. */
 static void backward(const double *U, int order, int stride, int to, double *v)
 {
     for (int k = 0; k < to; ++k) v[k] -= dot(U + (size_t)k * stride + to, v + to, order - to);
-    for (int k = to - 1; k > 0; --k) {
-        double z = v[k];
-        for (int i = 0; i < k; ++i) v[i] -= U[(size_t)i * stride + k] * z;
+    for (int k = to - 1; k > 0; k -= 2) {
+        double z1 = v[k], z0 = v[k - 1] - U[(size_t)(k - 1) * stride + k] * z1;
+        v[k - 1] = z0;
+        for (int i = 0; i < k - 1; ++i) {
+            const double *ri = U + (size_t)i * stride;
+            v[i] = v[i] - ri[k] * z1 - ri[k - 1] * z0;
+        }
     }
 }
 
