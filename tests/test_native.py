@@ -365,6 +365,16 @@ def p3():
     return plant
 
 
+def test_one_sensor_alone_is_the_same_value_and_a_missing_one_is_refused(p3):
+    instance = p3.kernel.instance()
+    instance.set_input("motor_torque", 40.0)
+    instance.advance_to(0.05)
+    values = instance.sensors()
+    assert [instance.sensor(k) for k in range(values.size)] == list(values)
+    with pytest.raises(InputError, match=f"no sensor {values.size}: the plant has {values.size}"):
+        instance.sensor(values.size)
+
+
 def test_state_round_trip_is_bit_exact_and_moves_between_instances(p3):
     a = p3.kernel.instance()
     a.set_input("motor_torque", 1100.0)

@@ -75,6 +75,7 @@ def _prototyped(path: str) -> C.CDLL:
             ("fx_time", D, [P]),
             ("fx_advance_to", I, [P, D]),
             ("fx_sensors", I, [P, _dp]),
+            ("fx_sensor_value", I, [P, I, _dp]),
             ("fx_constraint_residual", D, [P]),
             ("fx_positions", None, [P, _dp]),
             ("fx_velocities", None, [P, _dp]),
@@ -159,6 +160,12 @@ class NativeInstance:
         out = np.zeros(len(self.plant.sensors))
         self._check(self.lib.fx_sensors(self._handle, out))
         return out
+
+    def sensor(self, k: int) -> float:
+        """Sensor k alone (the FMU forms each output so, when it is asked for)."""
+        out = np.zeros(1)
+        self._check(self.lib.fx_sensor_value(self._handle, k, out))
+        return float(out[0])
 
     def constraint_residual(self) -> float:
         return self.lib.fx_constraint_residual(self._handle)

@@ -45,10 +45,10 @@ typedef struct {
     double *inputs; /* the values set, applied at the next step */
     int *rejected;  /* a non-finite value was set for that input since */
     int n_inputs, n_sensors, n_outputs;
-    int *outputs;    /* output k -> sensor index */
-    double *sensors; /* sensor values at the last communication point */
-    int sensors_valid;
-    double *scratch; /* a kernel state, for rolling back a failed step */
+    int *outputs;      /* output k -> sensor index */
+    double *sensors;   /* sensor values at the last communication point, */
+    int *sensor_known; /* those formed since (each when first asked for) */
+    double *scratch;   /* a kernel state, for rolling back a failed step */
     size_t state_size;
 } component;
 
@@ -153,6 +153,7 @@ static void free_component(component *c)
     free(c->rejected);
     free(c->outputs);
     free(c->sensors);
+    free(c->sensor_known);
     free(c->scratch);
     free(c);
 }
@@ -177,6 +178,12 @@ static void read_parameters(component *c)
                        &tolerance, &reuse);
 }
 
+/* The state changed: no sensor value is known for it yet. */
+static void forget_sensors(component *c)
+{
+    memset(c->sensor_known, 0, (size_t)c->n_sensors * sizeof(int));
+}
+
 static void start_values(component *c)
 {
     for (int k = 0; k < c->n_inputs; ++k) {
@@ -184,7 +191,7 @@ static void start_values(component *c)
         c->rejected[k] = 0;
     }
     c->start_time = 0.0;
-    c->sensors_valid = 0;
+    forget_sensors(c);
 }
 
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String resources,
@@ -253,8 +260,10 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     c->rejected = calloc((size_t)c->n_inputs + 1, sizeof(int));
     c->outputs = calloc((size_t)c->n_sensors + 1, sizeof(int));
     c->sensors = calloc((size_t)c->n_sensors + 1, sizeof(double));
+    c->sensor_known = calloc((size_t)c->n_sensors + 1, sizeof(int));
     c->scratch = calloc(c->state_size + 1, sizeof(double));
-    if (!c->inputs || !c->rejected || !c->outputs || !c->sensors || !c->scratch) {
+    if (!c->inputs || !c->rejected || !c->outputs || !c->sensors || !c->sensor_known ||
+        !c->scratch) {
         logf_(c, fmi2Error, "logStatusError", "out of memory");
         free_component(c);
         return NULL;
@@ -306,7 +315,7 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component comp)
     BEGIN("fmi2EnterInitializationMode", INSTANTIATED);
     if (fx_set_start_time(c->kernel, c->start_time)) return failed(c, "start time");
     c->mode = INITIALIZATION;
-    c->sensors_valid = 0;
+    forget_sensors(c);
     return fmi2OK;
 }
 
@@ -315,7 +324,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component comp)
     BEGIN("fmi2ExitInitializationMode", INITIALIZATION);
     if (apply_parameters(c) != fmi2OK) return fmi2Error;
     c->mode = STEP_COMPLETE;
-    c->sensors_valid = 0;
+    forget_sensors(c);
     return fmi2OK;
 }
 
@@ -355,11 +364,12 @@ fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
         else if (r < (unsigned)(N_PARAMETERS + c->n_inputs))
             value[k] = c->inputs[r - N_PARAMETERS];
         else if (r < (unsigned)n_variables(c)) {
-            if (!c->sensors_valid) {
-                fx_sensors(c->kernel, c->sensors);
-                c->sensors_valid = 1;
+            int sensor = c->outputs[r - N_PARAMETERS - c->n_inputs];
+            if (!c->sensor_known[sensor]) {
+                fx_sensor_value(c->kernel, sensor, &c->sensors[sensor]);
+                c->sensor_known[sensor] = 1;
             }
-            value[k] = c->sensors[c->outputs[r - N_PARAMETERS - c->n_inputs]];
+            value[k] = c->sensors[sensor];
         } else {
             logf_(c, fmi2Error, "logStatusError",
                   "fmi2GetReal: no real variable has value reference %u", r);
@@ -482,7 +492,7 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean no
               "t = %.9g s: %ld solver step(s) failed and were taken again shorter; a "
               "shorter solver_step avoids it",
               t, after.rejected - before.rejected);
-    c->sensors_valid = 0;
+    forget_sensors(c);
     return fmi2OK;
 }
 
@@ -632,7 +642,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate state)
     c->start_time = s->start_time;
     memcpy(c->inputs, s->inputs, (size_t)c->n_inputs * sizeof(double));
     memcpy(c->rejected, s->rejected, (size_t)c->n_inputs * sizeof(int));
-    c->sensors_valid = 0;
+    forget_sensors(c);
     return fmi2OK;
 }
 

@@ -94,6 +94,9 @@ FX_API fx_status fx_advance_to(fx_instance *instance, double t_end);
 /* All sensor values at the current state, into out[n_sensors]. */
 FX_API fx_status fx_sensors(fx_instance *instance, double *out);
 
+/* Sensor k's value at the current state, into *value. */
+FX_API fx_status fx_sensor_value(fx_instance *instance, int k, double *value);
+
 /* The largest constraint residual |Phi| at the current state. */
 FX_API double fx_constraint_residual(fx_instance *instance);
 

@@ -463,6 +463,8 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
         j->n_rows = joint_rows[j->kind] + (j->motion >= 0);
         rows += j->n_rows;
         p->markers[j->marker_i].dynamic = p->markers[j->marker_j].dynamic = 1;
+        p->markers[j->marker_i].frame_columns |= fx_frame_columns(j, 1);
+        p->markers[j->marker_j].frame_columns |= fx_frame_columns(j, 0);
     }
     p->n_rows = rows;
     if (p->n_active > rows) {

@@ -426,6 +426,15 @@ fx_status fx_sensors(fx_instance *in, double *out)
     return FX_OK;
 }
 
+fx_status fx_sensor_value(fx_instance *in, int k, double *value)
+{
+    if (k < 0 || k >= in->plant->n_sensors)
+        return fx_fail(in, FX_ERROR_ARGUMENT, "no sensor %d: the plant has %d", k,
+                       in->plant->n_sensors);
+    *value = sensor_value(in, k);
+    return FX_OK;
+}
+
 double fx_constraint_residual(fx_instance *in)
 {
     if (!in->plant->n_active) return 0.0;

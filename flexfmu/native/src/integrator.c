@@ -14,9 +14,14 @@
 
 static double max_abs(const double *v, int n)
 {
-    double m = 0.0;
-    for (int i = 0; i < n; ++i) m = fabs(v[i]) > m ? fabs(v[i]) : m;
-    return m;
+    double m0 = 0.0, m1 = 0.0; /* two partial maxima, two chains */
+    int i = 0;
+    for (; i + 1 < n; i += 2) {
+        m0 = fabs(v[i]) > m0 ? fabs(v[i]) : m0;
+        m1 = fabs(v[i + 1]) > m1 ? fabs(v[i + 1]) : m1;
+    }
+    if (i < n) m0 = fabs(v[i]) > m0 ? fabs(v[i]) : m0;
+    return m0 > m1 ? m0 : m1;
 }
 
 /* coefficients(): alpha_m, alpha_f, gamma, beta for the spectral radius rho_inf. */
@@ -145,14 +150,14 @@ static fx_status factorize(fx_instance *in, const double *M, const double *J, do
 {
     const fx_plant *p = in->plant;
     int n = p->n;
-    double c = (in->gamma / (h * in->beta)) / bprime;
+    double c = (in->gamma / (h * in->beta)) / bprime, per_bprime = 1.0 / bprime;
     for (int b = 0; b < p->n_bodies; ++b) { /* E on the modal blocks, upper triangles */
         const fx_body *B = &p->bodies[b];
         int first = B->offset + B->n_dof - B->n_modes, end = B->offset + B->n_dof;
         for (int i = first; i < end; ++i) {
             double *Ei = in->E + (size_t)i * n;
             for (int j = i; j < end; ++j) Ei[j] = c * in->Kdamp[(size_t)i * n + j];
-            Ei[i] += in->Kstiff[i] / bprime;
+            Ei[i] += in->Kstiff[i] * per_bprime;
         }
     }
     in->counters.factorizations++;
@@ -220,12 +225,18 @@ static fx_status attempt(fx_instance *in, double h, double *err)
         fx_constraints(in, t1, in->inputs, in->phi, J);
         in->index1_at_eval = 0;
         double check = 0;
-        for (int i = 0; i < n; ++i) in->res[i] = -in->f[i];
-        for (int b = 0; b < p->n_bodies; ++b) { /* M w_dot - f + J^T lambda; M by blocks, */
-            int o = p->bodies[b].offset, nb = p->bodies[b].n_dof; /* column by column */
-            for (int c = o; c < o + nb; ++c) {
-                const double *Mc = M + (size_t)c * n; /* row c = column c: M is symmetric */
-                for (int i = o; i < o + nb; ++i) in->res[i] += Mc[i] * w_dot[c];
+        for (int b = 0; b < p->n_bodies; ++b) { /* M w_dot - f + J^T lambda; M by blocks */
+            int o = p->bodies[b].offset, nb = p->bodies[b].n_dof;
+            for (int i = o; i < o + nb; ++i) {
+                const double *Mi = M + (size_t)i * n;
+                double r0 = -in->f[i], r1 = 0.0; /* two partial sums, two chains */
+                int c = o;
+                for (; c + 1 < o + nb; c += 2) {
+                    r0 += Mi[c] * w_dot[c];
+                    r1 += Mi[c + 1] * w_dot[c + 1];
+                }
+                if (c < o + nb) r0 += Mi[c] * w_dot[c];
+                in->res[i] = r0 + r1;
             }
         }
         for (int k = 0; k < nc; ++k) {

@@ -34,6 +34,7 @@ typedef struct {
     int body;                /* -1: ground */
     int on_node;             /* moves with the modes (linear FFRF node marker) */
     int dynamic;             /* used by a joint or a load: evaluated in every Newton iteration */
+    int frame_columns;       /* bit c: a joint's rows need d(axis c)/dq (fx_frame_columns) */
     const double *point;     /* (3,) body axes [m] */
     const double *frame;     /* (3, 3) axes in body axes, columns */
     const double *phi, *psi; /* (3, m) node translation and rotation shapes */
@@ -216,6 +217,7 @@ void fx_mass_and_forces(fx_instance *in, const double *q, const double *w, doubl
                         const double *inputs, double *M, double *f);
 void fx_load_forces(fx_instance *in, const double *w, double t, const double *inputs, double *f);
 void fx_constraints(fx_instance *in, double t, const double *inputs, double *phi, double *J);
+int fx_frame_columns(const fx_joint *j, int on_marker_i);
 void fx_constraint_time_derivatives(const fx_plant *p, double t, double *dtt);
 double fx_signal_value(const fx_plant *p, int k, double t, const double *inputs);
 double fx_signal_curvature(const fx_plant *p, int k, double t);

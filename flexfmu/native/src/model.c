@@ -81,9 +81,10 @@ static void times_skew(const double *A, const double *c, double *out)
     }
 }
 
-/* MarkerKinematics.state: position, axes and their Jacobians for the body's velocities.
- * A marker always writes the same entries of its Jacobians (set by its body and whether it
- * is on a node); the others keep the zeros they were allocated with. */
+/* MarkerKinematics.state: position, axes and their Jacobians for the body's velocities
+ * (of the axes, those its joints use). A marker always writes the same entries of its
+ * Jacobians (set by its body, whether it is on a node and its joints); the others keep the
+ * zeros they were allocated with. */
 void fx_evaluate_marker(fx_instance *in, const double *q, int k)
 {
     const fx_plant *p = in->plant;
@@ -119,7 +120,7 @@ void fx_evaluate_marker(fx_instance *in, const double *q, int k)
                 s->Jr[i * nb + o + l] = jr;
             }
         for (int c = 0; c < 3; ++c)
-            for (int i = 0; i < 3; ++i) {
+            for (int i = 0; i < 3 && mk->frame_columns >> c & 1; ++i) {
                 double *out = s->Ju + (c * 3 + i) * nb + o;
                 const double *f0 = mk->frame_rates + (c * 3) * m, *f1 = f0 + m, *f2 = f1 + m;
                 double a0 = A[i * 3], a1 = A[i * 3 + 1], a2 = A[i * 3 + 2];
@@ -137,6 +138,7 @@ void fx_evaluate_marker(fx_instance *in, const double *q, int k)
             }
         }
         for (int c = 0; c < 3; ++c) {
+            if (!(mk->frame_columns >> c & 1)) continue;
             double col[3] = {Cb[c], Cb[3 + c], Cb[6 + c]};
             times_skew(A, col, AS);
             for (int i = 0; i < 3; ++i)
@@ -210,20 +212,21 @@ double fx_signal_curvature(const fx_plant *p, int k, double t)
 
 /* out[e] += sum_k c_k X_k[e] (e < len) over the tables X_k = X + k len, k < count: the mode
  * sums of the invariants (a @ X_flat in BodyModel). Four tables a pass, so that out is
- * loaded and stored once for four; the additions in the order of k all the same. */
+ * loaded and stored once for four (a last pass short of tables adds zero times the
+ * first); the additions in the order of k. */
 static void add_mode_sum(double *out, const double *X, const double *c, int count, int len)
 {
-    int k = 0;
-    for (; k + 3 < count; k += 4) {
-        const double *X0 = X + (size_t)k * len, *X1 = X0 + len, *X2 = X1 + len, *X3 = X2 + len;
-        double c0 = c[k], c1 = c[k + 1], c2 = c[k + 2], c3 = c[k + 3];
+    for (int k = 0; k < count; k += 4) {
+        const double *Xk[4];
+        double ck[4];
+        for (int q = 0; q < 4; ++q) {
+            Xk[q] = X + (size_t)(k + q < count ? k + q : k) * len;
+            ck[q] = k + q < count ? c[k + q] : 0.0;
+        }
+        const double *X0 = Xk[0], *X1 = Xk[1], *X2 = Xk[2], *X3 = Xk[3];
+        double c0 = ck[0], c1 = ck[1], c2 = ck[2], c3 = ck[3];
         for (int e = 0; e < len; ++e)
             out[e] = out[e] + c0 * X0[e] + c1 * X1[e] + c2 * X2[e] + c3 * X3[e];
-    }
-    for (; k < count; ++k) {
-        const double *Xk = X + (size_t)k * len;
-        double ck = c[k];
-        for (int e = 0; e < len; ++e) out[e] += ck * Xk[e];
     }
 }
 
@@ -351,9 +354,14 @@ static void body_terms(fx_instance *in, int b, const double *q, const double *w,
             for (int e = 0; e < 9; ++e) dT += Aqk[e] * vb_om[e] + dJk[e] * om_om[e];
             for (int i = 0; i < 3; ++i) { /* Dq_k : (om ad^T), as three sums over the modes */
                 const double *Dki = Dqk + i * m;
-                double s = 0;
-                for (int l = 0; l < m; ++l) s += Dki[l] * ad[l];
-                dT += om[i] * s;
+                double s0 = 0, s1 = 0; /* in two partial sums, two chains */
+                int l = 0;
+                for (; l + 1 < m; l += 2) {
+                    s0 += Dki[l] * ad[l];
+                    s1 += Dki[l + 1] * ad[l + 1];
+                }
+                if (l < m) s0 += Dki[l] * ad[l];
+                dT += om[i] * (s0 + s1);
             }
             f[o + 6 + k] -= h - dT;
         }
@@ -663,6 +671,25 @@ static void column(const double *C, int a, double *out)
     out[0] = C[a];
     out[1] = C[3 + a];
     out[2] = C[6 + a];
+}
+
+/* The axes of a joint's marker i (on_marker_i) or j whose rates fx_constraints reads, as bits
+ * (1 << c for axis c): those of the prismatic slide rows, the perpendicular pairs and the
+ * prescribed coordinate. */
+int fx_frame_columns(const fx_joint *j, int on_marker_i)
+{
+    enum { X = 1, Y = 2, Z = 4 };
+    int motion = j->motion >= 0;
+    switch (j->kind) {
+    case FX_REVOLUTE:
+        return on_marker_i ? Z | (motion ? X | Y : 0) : X | Y;
+    case FX_PRISMATIC:
+        return on_marker_i ? X | Y | Z : X | Y;
+    case FX_FIXED:
+        return on_marker_i ? Z | X : X | Y;
+    default: /* spherical: coincident points only */
+        return 0;
+    }
 }
 
 /* System.constraints: Phi (n_rows) and Phi_q (n_rows, n) of all joints into the instance's

@@ -188,7 +188,8 @@ void fx_saddle_free(fx_saddle *s)
     free(s->blocks);
 }
 
-/* K_b from the upper triangle of A's block of body b and J's columns of it. */
+/* K_b from A's block of body b (its rows whole: the part left of the diagonal lands in
+ * the scratch) and J's columns of it. */
 static void border(const fx_saddle *s, int b, const double *A, const double *J, double *K)
 {
     const fx_plant *p = s->p;
@@ -199,7 +200,7 @@ static void border(const fx_saddle *s, int b, const double *A, const double *J, 
     for (int i = 0; i < nb; ++i) {
         double *Ki = K + (size_t)i * B->stride;
         const double *Ai = A + (size_t)(o + i) * n + o;
-        for (int j = i; j < nb; ++j) Ki[j] = Ai[j];
+        for (int j = 0; j < nb; ++j) Ki[j] = Ai[j];
     }
     for (int j = 0; j < t; ++j) {
         const double *Jj = J + (size_t)rows[j] * n + o;
@@ -317,9 +318,9 @@ static int block_factor(fx_saddle *s, fx_saddle *d, const double *A, const doubl
 }
 
 /* Factor [[A, J^T], [J, 0]] into s and, given d, [[A + E, J^T], [J, 0]] into d (the Newton
- * iteration matrix beside the index-1 one). Of A (n, n) the upper triangles of the bodies'
- * diagonal blocks are read, of E those of their modal blocks (it is zero elsewhere); J is
- * (nc, n). By blocks, or where a pivot is not positive, whole. Returns 0, 2 if a matrix is
+ * iteration matrix beside the index-1 one). Of the symmetric A (n, n) the bodies' diagonal
+ * blocks are read, of E the upper triangles of their modal blocks (it is zero elsewhere);
+ * J is (nc, n). By blocks, or where a pivot is not positive, whole. Returns 0, 2 if a matrix is
  * singular (dependent rows), 3 if memory is short. */
 int fx_saddle_factor(fx_saddle *s, fx_saddle *d, const double *A, const double *E, const double *J)
 {
@@ -345,10 +346,9 @@ void fx_saddle_solve(const fx_saddle *s, double *rhs)
         const fx_bordered *B = &s->blocks[b];
         int o = p->bodies[b].offset, nb = p->bodies[b].n_dof, t = s->n_rows[b];
         const int *rows = s->rows + (size_t)b * nc;
-        memcpy(v, rhs + o, (size_t)nb * sizeof(double));
-        memset(v + nb, 0, (size_t)(B->stride - nb) * sizeof(double));
+        for (int i = 0; i < B->stride; ++i) v[i] = i < nb ? rhs[o + i] : 0.0;
         forward(s->U + B->U, B->stride, nb, v);
-        memcpy(rhs + o, v, (size_t)nb * sizeof(double));
+        for (int i = 0; i < nb; ++i) rhs[o + i] = v[i];
         for (int j = 0; j < t; ++j) y[rows[j]] -= v[nb + j];
     }
     if (nc) {
@@ -360,10 +360,10 @@ void fx_saddle_solve(const fx_saddle *s, double *rhs)
         const fx_bordered *B = &s->blocks[b];
         int o = p->bodies[b].offset, nb = p->bodies[b].n_dof, t = s->n_rows[b];
         const int *rows = s->rows + (size_t)b * nc;
-        memcpy(v, rhs + o, (size_t)nb * sizeof(double));
+        for (int i = 0; i < nb; ++i) v[i] = rhs[o + i];
         for (int j = 0; j < t; ++j) v[nb + j] = y[rows[j]];
         backward(s->U + B->U, B->order, B->stride, nb, v);
-        memcpy(rhs + o, v, (size_t)nb * sizeof(double));
+        for (int i = 0; i < nb; ++i) rhs[o + i] = v[i];
     }
-    memcpy(g, y, (size_t)nc * sizeof(double));
+    for (int r = 0; r < nc; ++r) g[r] = y[r];
 }
