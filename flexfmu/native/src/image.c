@@ -320,6 +320,25 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
         for (int k = 0; k < 9; ++k) zero &= body->A0[k] == 0;
         body->at_centre = m == 0 && !body->grounded && zero;
     }
+    uint64_t packed = 0;
+    for (int b = 0; b < p->n_bodies; ++b)
+        packed += 6 * (uint64_t)p->bodies[b].n_modes * (p->bodies[b].n_modes + 1);
+    p->packed_storage = calloc(packed + 1, sizeof(double));
+    if (!p->packed_storage) goto memory;
+    double *pack = p->packed_storage;
+    for (int b = 0; b < p->n_bodies; ++b) { /* the symmetric blocks of Bq and Cq, packed */
+        fx_body *body = &p->bodies[b];
+        size_t blocks = (size_t)body->n_modes * (body->n_modes + 1);
+        static const int from[6] = FX_PACK;
+        body->Bs = pack;
+        body->Cs = pack + 6 * (size_t)body->n_modes;
+        for (size_t k = 0; k < blocks; ++k) {
+            const double *full =
+                k < (size_t)body->n_modes ? body->Bq + 9 * k : body->Cq + 9 * (k - body->n_modes);
+            for (int e = 0; e < 6; ++e) pack[6 * k + e] = full[from[e]];
+        }
+        pack += 6 * blocks;
+    }
     const double *node_f = floats(r, "node_mass_f", nn);
     if (!node_f) goto fail;
     for (int b = 0; b < p->n_bodies; ++b) { /* NodeMass records, in body order */
@@ -706,6 +725,7 @@ void fx_plant_free(fx_plant *p)
     free(p->sensors);
     free(p->active_rows);
     free(p->frame_rate_storage);
+    free(p->packed_storage);
     free(p->input_names);
     free(p->blob);
     free(p);

@@ -135,7 +135,7 @@ fx_status fx_instance_new(const fx_plant *p, fx_instance **out, char *message, s
                    {&in->qtmp, in->q_size},
                    {&in->Jtmp, 3 * n},
                    {&in->vtmp, 3 * (size_t)max_m},
-                   {&in->vtmp2, 12 * (size_t)max_m},
+                   {&in->vtmp2, 18 * (size_t)max_m},
                    {&in->ntmp, 6 * (size_t)n + 6 * (size_t)max_m},
                    {&in->Kstiff, n},
                    {&in->Kdamp, n * n},

@@ -23,6 +23,8 @@ typedef struct {
     const double *St, *Sr;      /* (3, m) */
     const double *Aq, *Bq;      /* (m, 9): first_moment_q, inertia_q + its transpose */
     const double *Cq;           /* (m, m * 9): inertia_qq symmetrised in k, l */
+    const double *Bs, *Cs;      /* Bq (m, 6), Cq (m, m * 6): their symmetric 3 x 3 blocks
+                                   packed as xx, yy, zz, xy, xz, yz (FX_PACKED) */
     const double *Dq;           /* (m, 3 m): rotation_coupling_q */
     const double *K, *D;        /* modal stiffness (m,) and damping (m, m) */
     const double *G;            /* (12, m, m) geometric stiffening per unit load case, or NULL */
@@ -62,6 +64,17 @@ typedef struct {
 } fx_load;
 
 #define FX_PI 3.14159265358979323846
+
+/* A symmetric 3 x 3 matrix packed in 6: the row-major entry e of the matrix is packed
+ * entry FX_UNPACK[e]; packed entry q is row-major entry FX_PACK[q]. */
+#define FX_PACK                                                                                    \
+    {                                                                                              \
+        0, 4, 8, 1, 2, 5                                                                           \
+    }
+#define FX_UNPACK                                                                                  \
+    {                                                                                              \
+        0, 3, 4, 3, 1, 5, 4, 5, 2                                                                  \
+    }
 
 enum { FX_CONSTANT = 0, FX_STEP = 1, FX_SINE = 2, FX_TABLE = 3, FX_INPUT = 4, FX_SPINUP = 5 };
 typedef struct {
@@ -115,6 +128,7 @@ struct fx_plant {
     double kp, ki, kd, period, reference;
     char **input_names, **sensor_names;
     double *frame_rate_storage;
+    double *packed_storage; /* the bodies' Bs, Cs */
 };
 
 /* One body's bordered block [[A_b, J_b^T], [J_b, 0]] over the constraint rows that touch
@@ -189,7 +203,7 @@ struct fx_instance {
     int markers_at_eval; /* the dynamic marker states are those at state.q_eval */
     double *dq, *acc_part, *dqh, *qtmp;
     double *Jtmp;           /* 3 n */
-    double *vtmp, *vtmp2;   /* per-body blocks: 3 m and 12 m */
+    double *vtmp, *vtmp2;   /* per body: Mwa (3 m); dJ, Mwa_dot, dJ packed (18 m) */
     double *ntmp;           /* a node mass's two velocity maps and rates: 6 n_dof + 6 m */
     double *Kstiff, *Kdamp; /* modal stiffness (n,) and damping (n, n) on the modal rows */
 };

@@ -238,8 +238,12 @@ static void body_blocks(const fx_body *B, const double *a, double *Mvw, double *
     memcpy(Mvw, B->A0, 9 * sizeof(double));
     memcpy(J, B->J0, 9 * sizeof(double));
     memcpy(Mwa, B->Sr, (size_t)3 * m * sizeof(double));
-    memcpy(dJ, B->Bq, (size_t)9 * m * sizeof(double)); /* dJ = B + sum_k a_k C_k */
-    add_mode_sum(dJ, B->Cq, a, m, 9 * m);
+    double *packed = dJ + 12 * m; /* dJ = B + sum_k a_k C_k, symmetric: six entries each */
+    static const int from[9] = FX_UNPACK;
+    memcpy(packed, B->Bs, (size_t)6 * m * sizeof(double));
+    add_mode_sum(packed, B->Cs, a, m, 6 * m);
+    for (int k = 0; k < m; ++k)
+        for (int e = 0; e < 9; ++e) dJ[9 * k + e] = packed[6 * k + from[e]];
     add_mode_sum(Mwa, B->Dq, a, m, 3 * m);
     add_mode_sum(Mvw, B->Aq, a, m, 9);
     for (int l = 0; l < m; ++l) /* J = J0 + sum_l a_l (B_l + C(a)_l / 2) */
