@@ -20,7 +20,8 @@ class PlainLibrary(build_ext):
 
 setup(
     ext_modules=[Extension("flexfmu.native._kernel", sources=SOURCES, libraries=["m"],
-                           extra_compile_args=["-std=c99", "-O3", "-fvisibility=hidden"],
+                           extra_compile_args=["-std=c99", "-O3", "-funroll-loops",
+                                               "-fvisibility=hidden"],
                            optional=True)],
     cmdclass={"build_ext": PlainLibrary},
 )

@@ -395,6 +395,31 @@ def test_state_round_trip_is_bit_exact_and_moves_between_instances(p3):
     assert np.array_equal(a.get_state(), b.get_state())
 
 
+def test_a_state_round_trip_is_bit_exact_where_the_factors_go_whole(tmp_path):
+    """The chain of eight light welded segments (tests/test_stability.py), driven by an
+    input: in its first steps pivots that are not positive send its saddle-point matrices
+    to the dense LU. State saved there, a new torque (an input jump, whose factors a
+    restored instance forms afresh), and a fresh instance restored from it: the same bits."""
+    from benchmarks.frames import segmented
+    text = segmented(8, attached=False).replace("density = 7700.0", "density = 770.0")
+    text = text.replace('signal = { type = "sine", offset = 1000.0, amplitude = 300.0, '
+                        'omega = 3.0 }', 'signal = { type = "input", name = "torque" }')
+    path = tmp_path / "light_chain.toml"
+    path.write_text(text.replace("[solver]", "[inputs]\ntorque = 1000.0\n\n[solver]"))
+    kernel = build_plant(until(load_scene(path), 0.01)).kernel
+    a, b = kernel.instance(), kernel.instance()
+    for saved_at in (0.001, 0.002, 0.003):
+        a.reset()
+        a.advance_to(saved_at)
+        saved = a.get_state()
+        a.set_input("torque", 1100.0)
+        a.advance_to(0.01)
+        b.set_state(saved)
+        b.set_input("torque", 1100.0)
+        b.advance_to(0.01)
+        assert np.array_equal(a.get_state(), b.get_state())
+
+
 def test_bad_state_settings_and_inputs_are_errors(p3):
     instance = p3.kernel.instance()
     state = instance.get_state()

@@ -327,6 +327,9 @@ int fx_saddle_factor(fx_saddle *s, fx_saddle *d, const double *A, const double *
     s->dense = 0;
     if (d) d->dense = 0;
     if (!block_factor(s, d, A, E, J)) return 0;
+    /* a pivot not positive: s by blocks if it passes alone (as it is factored after a
+     * restored state), else whole; d then whole */
+    if (d && !block_factor(s, NULL, A, NULL, J)) return dense_factor(d, A, E, J);
     int failed = dense_factor(s, A, NULL, J);
     return failed || !d ? failed : dense_factor(d, A, E, J);
 }
