@@ -97,17 +97,18 @@ def reduction_rows(kinds_sizes) -> list[dict]:
 # --- time per step --------------------------------------------------------------------
 
 def per_step_ms(scene, plant, end_time: float) -> float:
-    """Median of 3 runs of wall time per generalized-alpha step [ms], in the kernel the
-    plant's scene names."""
+    """The shortest of 5 runs of wall time per generalized-alpha step [ms], in the kernel
+    the plant's scene names (this machine's noise only adds: a median of short runs here
+    moved by a factor of 2 from run to run)."""
     scene = replace(scene, output=replace(scene.output, end_time=end_time, interval=1e-3),
                     solver=replace(scene.solver, method="generalized_alpha", step=1e-3,
                                    kernel=plant.scene.solver.kernel))
     times = []
-    for _ in range(3):
+    for _ in range(5):
         t0 = time.perf_counter()
         simulate(scene, plant=plant)
         times.append(time.perf_counter() - t0)
-    return 1e3 * float(np.median(times)) / round(end_time / 1e-3)
+    return 1e3 * min(times) / round(end_time / 1e-3)
 
 
 def chain_scene(links: int) -> str:

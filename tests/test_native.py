@@ -657,7 +657,7 @@ def test_a_lumped_tip_with_its_foreshortening_in_the_sanitized_c_host_is_clean_a
 
 def test_a_light_chain_factored_whole_in_the_sanitized_c_host_is_clean_and_matches(
         sanitized_host, tmp_path):
-    """Eight light welded segments at 1 ms (test_stability): the block Cholesky meets pivots
+    """Eight light welded segments at 1 ms (test_stability): the block LDL^T meets pivots
     that are not positive, the kernel factors those matrices whole by LU, and halves the
     one step Newton fails on; clean, and the same tip as Python."""
     from benchmarks.frames import segmented

@@ -65,7 +65,7 @@ def test_a_fixed_step_too_long_for_a_stiff_chain_goes_on_in_halves_and_says_so(t
     """P2's beam as eight welded segments of two elements each, ten times lighter: a
     1 ms step is too long for their stiffest motion, and Newton is thrown off in the first
     step. The step goes on as halves where it fails, in the kernel and the Python path
-    alike (one step each; on the first steps the kernel's block Cholesky meets a pivot that
+    alike (one step each; on the first steps the kernel's block LDL^T meets a pivot that
     is not positive, and it factors those matrices whole by LU, as Python does); the run warns
     with the count, and the tip is that of 0.1 ms steps (seen 1.4e-7 m; as with
     error-controlled steps, [solver] tolerance). Where even h / 64 fails, the error says

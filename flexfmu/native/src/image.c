@@ -329,14 +329,12 @@ fx_status fx_plant_load(const void *data, size_t size, fx_plant **out, char *mes
     for (int b = 0; b < p->n_bodies; ++b) { /* the symmetric blocks of Bq and Cq, packed */
         fx_body *body = &p->bodies[b];
         size_t blocks = (size_t)body->n_modes * (body->n_modes + 1);
-        static const int from[6] = FX_PACK;
         body->Bs = pack;
         body->Cs = pack + 6 * (size_t)body->n_modes;
-        for (size_t k = 0; k < blocks; ++k) {
-            const double *full =
-                k < (size_t)body->n_modes ? body->Bq + 9 * k : body->Cq + 9 * (k - body->n_modes);
-            for (int e = 0; e < 6; ++e) pack[6 * k + e] = full[from[e]];
-        }
+        for (size_t k = 0; k < blocks; ++k)
+            fx_pack_sym3(k < (size_t)body->n_modes ? body->Bq + 9 * k
+                                                   : body->Cq + 9 * (k - body->n_modes),
+                         pack + 6 * k);
         pack += 6 * blocks;
     }
     const double *node_f = floats(r, "node_mass_f", nn);

@@ -5,6 +5,7 @@
 #include <math.h>
 #include <string.h>
 
+#include "dot.h"
 #include "kernel.h"
 
 #define SLOW_CONTRACTION 0.1  /* |delta_k| / |delta_k-1| above which the factors are renewed */
@@ -227,17 +228,8 @@ static fx_status attempt(fx_instance *in, double h, double *err)
         double check = 0;
         for (int b = 0; b < p->n_bodies; ++b) { /* M w_dot - f + J^T lambda; M by blocks */
             int o = p->bodies[b].offset, nb = p->bodies[b].n_dof;
-            for (int i = o; i < o + nb; ++i) {
-                const double *Mi = M + (size_t)i * n;
-                double r0 = -in->f[i], r1 = 0.0; /* two partial sums, two chains */
-                int c = o;
-                for (; c + 1 < o + nb; c += 2) {
-                    r0 += Mi[c] * w_dot[c];
-                    r1 += Mi[c + 1] * w_dot[c + 1];
-                }
-                if (c < o + nb) r0 += Mi[c] * w_dot[c];
-                in->res[i] = r0 + r1;
-            }
+            for (int i = o; i < o + nb; ++i)
+                in->res[i] = fx_dot(M + (size_t)i * n + o, w_dot + o, nb) - in->f[i];
         }
         for (int k = 0; k < nc; ++k) {
             const double *Jk = J + (size_t)k * n;

@@ -24,7 +24,7 @@ typedef struct {
     const double *Aq, *Bq;      /* (m, 9): first_moment_q, inertia_q + its transpose */
     const double *Cq;           /* (m, m * 9): inertia_qq symmetrised in k, l */
     const double *Bs, *Cs;      /* Bq (m, 6), Cq (m, m * 6): their symmetric 3 x 3 blocks
-                                   packed as xx, yy, zz, xy, xz, yz (FX_PACKED) */
+                                   packed (fx_pack_sym3) */
     const double *Dq;           /* (m, 3 m): rotation_coupling_q */
     const double *K, *D;        /* modal stiffness (m,) and damping (m, m) */
     const double *G;            /* (12, m, m) geometric stiffening per unit load case, or NULL */
@@ -64,17 +64,6 @@ typedef struct {
 } fx_load;
 
 #define FX_PI 3.14159265358979323846
-
-/* A symmetric 3 x 3 matrix packed in 6: the row-major entry e of the matrix is packed
- * entry FX_UNPACK[e]; packed entry q is row-major entry FX_PACK[q]. */
-#define FX_PACK                                                                                    \
-    {                                                                                              \
-        0, 4, 8, 1, 2, 5                                                                           \
-    }
-#define FX_UNPACK                                                                                  \
-    {                                                                                              \
-        0, 3, 4, 3, 1, 5, 4, 5, 2                                                                  \
-    }
 
 enum { FX_CONSTANT = 0, FX_STEP = 1, FX_SINE = 2, FX_TABLE = 3, FX_INPUT = 4, FX_SPINUP = 5 };
 typedef struct {
@@ -221,6 +210,8 @@ void fx_cross(const double *a, const double *b, double *out);
 void fx_mat3_mul(const double *a, const double *b, double *out);
 void fx_mat3_vec(const double *A, const double *v, double *out);
 void fx_mat3_tvec(const double *A, const double *v, double *out);
+void fx_pack_sym3(const double *full, double *packed);
+void fx_unpack_sym3(const double *packed, double *full);
 
 /* model.c: kinematics, constraints, forces */
 void fx_retract(const fx_plant *p, const double *q, const double *dq, double *out);

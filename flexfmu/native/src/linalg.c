@@ -46,6 +46,19 @@ void fx_mat3_tvec(const double *A, const double *v, double *out)
     for (int i = 0; i < 3; ++i) out[i] = A[i] * v[0] + A[3 + i] * v[1] + A[6 + i] * v[2];
 }
 
+/* A symmetric 3 x 3 matrix (row-major, 9) packed in 6 as xx, yy, zz, xy, xz, yz, and back. */
+void fx_pack_sym3(const double *full, double *packed)
+{
+    static const int from[6] = {0, 4, 8, 1, 2, 5};
+    for (int e = 0; e < 6; ++e) packed[e] = full[from[e]];
+}
+
+void fx_unpack_sym3(const double *packed, double *full)
+{
+    static const int from[9] = {0, 3, 4, 3, 1, 5, 4, 5, 2};
+    for (int e = 0; e < 9; ++e) full[e] = packed[from[e]];
+}
+
 /* exp(skew(theta)) by Rodrigues' formula, with the series near 0. */
 void fx_expm_so3(const double *theta, double *R)
 {

@@ -4,6 +4,7 @@
 #include <math.h>
 #include <string.h>
 
+#include "dot.h"
 #include "kernel.h"
 
 /* Positions of body b in q: r (3), A (9), a (m). */
@@ -119,13 +120,15 @@ void fx_evaluate_marker(fx_instance *in, const double *q, int k)
                 s->Jp[i * nb + o + l] = jp;
                 s->Jr[i * nb + o + l] = jr;
             }
-        for (int c = 0; c < 3; ++c)
-            for (int i = 0; i < 3 && mk->frame_columns >> c & 1; ++i) {
+        for (int c = 0; c < 3; ++c) {
+            if (!(mk->frame_columns >> c & 1)) continue;
+            for (int i = 0; i < 3; ++i) {
                 double *out = s->Ju + (c * 3 + i) * nb + o;
                 const double *f0 = mk->frame_rates + (c * 3) * m, *f1 = f0 + m, *f2 = f1 + m;
                 double a0 = A[i * 3], a1 = A[i * 3 + 1], a2 = A[i * 3 + 2];
                 for (int l = 0; l < m; ++l) out[l] = a0 * f0[l] + a1 * f1[l] + a2 * f2[l];
             }
+        }
     }
     if (!body->grounded) {
         double AS[9];
@@ -239,11 +242,9 @@ static void body_blocks(const fx_body *B, const double *a, double *Mvw, double *
     memcpy(J, B->J0, 9 * sizeof(double));
     memcpy(Mwa, B->Sr, (size_t)3 * m * sizeof(double));
     double *packed = dJ + 12 * m; /* dJ = B + sum_k a_k C_k, symmetric: six entries each */
-    static const int from[9] = FX_UNPACK;
     memcpy(packed, B->Bs, (size_t)6 * m * sizeof(double));
     add_mode_sum(packed, B->Cs, a, m, 6 * m);
-    for (int k = 0; k < m; ++k)
-        for (int e = 0; e < 9; ++e) dJ[9 * k + e] = packed[6 * k + from[e]];
+    for (int k = 0; k < m; ++k) fx_unpack_sym3(packed + 6 * k, dJ + 9 * k);
     add_mode_sum(Mwa, B->Dq, a, m, 3 * m);
     add_mode_sum(Mvw, B->Aq, a, m, 9);
     for (int l = 0; l < m; ++l) /* J = J0 + sum_l a_l (B_l + C(a)_l / 2) */
@@ -356,17 +357,8 @@ static void body_terms(fx_instance *in, int b, const double *q, const double *w,
             for (int i = 0; i < 3; ++i)
                 h += -B->St[i * m + k] * omvb[i] + Mwa_dot[i * m + k] * om[i];
             for (int e = 0; e < 9; ++e) dT += Aqk[e] * vb_om[e] + dJk[e] * om_om[e];
-            for (int i = 0; i < 3; ++i) { /* Dq_k : (om ad^T), as three sums over the modes */
-                const double *Dki = Dqk + i * m;
-                double s0 = 0, s1 = 0; /* in two partial sums, two chains */
-                int l = 0;
-                for (; l + 1 < m; l += 2) {
-                    s0 += Dki[l] * ad[l];
-                    s1 += Dki[l + 1] * ad[l + 1];
-                }
-                if (l < m) s0 += Dki[l] * ad[l];
-                dT += om[i] * (s0 + s1);
-            }
+            for (int i = 0; i < 3; ++i) /* Dq_k : (om ad^T), as three sums over the modes */
+                dT += om[i] * fx_dot(Dqk + i * m, ad, m);
             f[o + 6 + k] -= h - dT;
         }
         if (p->gravity_on) { /* V = -g . (m r + A S(a)), S(a) = S0 + St a */

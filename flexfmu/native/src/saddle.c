@@ -26,6 +26,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "dot.h"
 #include "kernel.h"
 
 /* Pivots [from, to) of the square-root-free Cholesky elimination (A = L D L^T, Golub &
@@ -102,26 +103,13 @@ static void forward(const double *U, int stride, int to, double *v)
     }
 }
 
-/* The sum of a[i] b[i] in two interleaved partial sums (two addition chains, not one). */
-static double dot(const double *a, const double *b, int n)
-{
-    double s0 = 0, s1 = 0;
-    int i = 0;
-    for (; i + 1 < n; i += 2) {
-        s0 += a[i] * b[i];
-        s1 += a[i + 1] * b[i + 1];
-    }
-    if (i < n) s0 += a[i] * b[i];
-    return s0 + s1;
-}
-
 /* U z = v over the pivots [0, to) (U = L^T, unit upper), with v[to, order) given: z into
  * v[0, to). First every row's products with the given entries, then the triangle by
  * columns, two at a time (z_k, z_k-1 from it, then both off the rows above): so no load
  * of v waits on a store of it just made, as a sum along a row over the newest z would. */
 static void backward(const double *U, int order, int stride, int to, double *v)
 {
-    for (int k = 0; k < to; ++k) v[k] -= dot(U + (size_t)k * stride + to, v + to, order - to);
+    for (int k = 0; k < to; ++k) v[k] -= fx_dot(U + (size_t)k * stride + to, v + to, order - to);
     for (int k = to - 1; k > 0; k -= 2) {
         double z1 = v[k], z0 = v[k - 1] - U[(size_t)(k - 1) * stride + k] * z1;
         v[k - 1] = z0;
@@ -277,9 +265,9 @@ static void dense_solve(const fx_saddle *s, double *rhs)
         rhs[k] = rhs[m];
         rhs[m] = t;
     }
-    for (int i = 0; i < N; ++i) rhs[i] -= dot(a + (size_t)i * N, rhs, i);
+    for (int i = 0; i < N; ++i) rhs[i] -= fx_dot(a + (size_t)i * N, rhs, i);
     for (int i = N - 1; i >= 0; --i)
-        rhs[i] = (rhs[i] - dot(a + (size_t)i * N + i + 1, rhs + i + 1, N - i - 1)) /
+        rhs[i] = (rhs[i] - fx_dot(a + (size_t)i * N + i + 1, rhs + i + 1, N - i - 1)) /
                  a[(size_t)i * N + i];
 }
 
