@@ -220,14 +220,12 @@ double fx_signal_curvature(const fx_plant *p, int k, double t)
 static void add_mode_sum(double *out, const double *X, const double *c, int count, int len)
 {
     for (int k = 0; k < count; k += 4) {
-        const double *Xk[4];
-        double ck[4];
-        for (int q = 0; q < 4; ++q) {
-            Xk[q] = X + (size_t)(k + q < count ? k + q : k) * len;
-            ck[q] = k + q < count ? c[k + q] : 0.0;
-        }
-        const double *X0 = Xk[0], *X1 = Xk[1], *X2 = Xk[2], *X3 = Xk[3];
-        double c0 = ck[0], c1 = ck[1], c2 = ck[2], c3 = ck[3];
+        int tables = count - k < 4 ? count - k : 4;
+        const double *X0 = X + (size_t)k * len, *X1 = tables > 1 ? X0 + len : X0;
+        const double *X2 = tables > 2 ? X0 + 2 * (size_t)len : X0;
+        const double *X3 = tables > 3 ? X0 + 3 * (size_t)len : X0;
+        double c0 = c[k], c1 = tables > 1 ? c[k + 1] : 0.0, c2 = tables > 2 ? c[k + 2] : 0.0;
+        double c3 = tables > 3 ? c[k + 3] : 0.0;
         for (int e = 0; e < len; ++e)
             out[e] = out[e] + c0 * X0[e] + c1 * X1[e] + c2 * X2[e] + c3 * X3[e];
     }
