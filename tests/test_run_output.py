@@ -13,6 +13,7 @@ from flexfmu.cli import main
 
 from conftest import EXTREME_TORQUE, scenario_variant
 
+
 def run_cli(*args):
     return subprocess.run([sys.executable, "-m", "flexfmu", "run", *map(str, args)],
                           capture_output=True, text=True, timeout=300)
