@@ -74,12 +74,7 @@ void fx_marker_position(const fx_plant *p, const double *q, int k, double *out)
 /* out = A skew(c), row by row: the rows of A crossed with c. */
 static void times_skew(const double *A, const double *c, double *out)
 {
-    for (int i = 0; i < 3; ++i) {
-        const double *r = A + 3 * i;
-        out[3 * i] = r[1] * c[2] - r[2] * c[1];
-        out[3 * i + 1] = r[2] * c[0] - r[0] * c[2];
-        out[3 * i + 2] = r[0] * c[1] - r[1] * c[0];
-    }
+    for (int i = 0; i < 3; ++i) fx_cross(A + 3 * i, c, out + 3 * i);
 }
 
 /* MarkerKinematics.state: position, axes and their Jacobians for the body's velocities
@@ -667,23 +662,28 @@ static void column(const double *C, int a, double *out)
     out[2] = C[6 + a];
 }
 
+/* The perpendicular axis pairs (axis of marker i, axis of marker j) of a joint's orientation
+ * rows: revolute the first two, fixed and prismatic all three, spherical none. */
+static const int AXIS_PAIRS[3][2] = {{2, 0}, {2, 1}, {0, 1}};
+
+static int perpendicular_pairs(int kind)
+{
+    return kind == FX_REVOLUTE ? 2 : kind == FX_SPHERICAL ? 0 : 3;
+}
+
 /* The axes of a joint's marker i (on_marker_i) or j whose rates fx_constraints reads, as bits
- * (1 << c for axis c): those of the prismatic slide rows, the perpendicular pairs and the
- * prescribed coordinate. */
+ * (1 << c for axis c): those of the perpendicular pairs, of the prismatic slide rows (x, y
+ * of marker i) and of the prescribed coordinate (revolute: x, y of i and x of j; prismatic:
+ * z of i). */
 int fx_frame_columns(const fx_joint *j, int on_marker_i)
 {
     enum { X = 1, Y = 2, Z = 4 };
-    int motion = j->motion >= 0;
-    switch (j->kind) {
-    case FX_REVOLUTE:
-        return on_marker_i ? Z | (motion ? X | Y : 0) : X | Y;
-    case FX_PRISMATIC:
-        return on_marker_i ? X | Y | Z : X | Y;
-    case FX_FIXED:
-        return on_marker_i ? Z | X : X | Y;
-    default: /* spherical: coincident points only */
-        return 0;
-    }
+    int axes = 0, motion = j->motion >= 0;
+    for (int e = 0; e < perpendicular_pairs(j->kind); ++e)
+        axes |= 1 << AXIS_PAIRS[e][on_marker_i ? 0 : 1];
+    if (j->kind == FX_PRISMATIC && on_marker_i) axes |= X | Y | (motion ? Z : 0);
+    if (j->kind == FX_REVOLUTE && motion) axes |= on_marker_i ? X | Y : X;
+    return axes;
 }
 
 /* System.constraints: Phi (n_rows) and Phi_q (n_rows, n) of all joints into the instance's
@@ -719,14 +719,12 @@ void fx_constraints(fx_instance *in, double t, const double *inputs, double *phi
             }
         }
         /* perpendicular axes u_i[a] . u_j[b] = 0 */
-        static const int pairs[3][2] = {{2, 0}, {2, 1}, {0, 1}};
-        int n_pairs = j->kind == FX_REVOLUTE ? 2 : j->kind == FX_SPHERICAL ? 0 : 3;
-        for (int e = 0; e < n_pairs; ++e) {
+        for (int e = 0; e < perpendicular_pairs(j->kind); ++e) {
             double ua[3], ub[3];
-            column(si->C, pairs[e][0], ua);
-            column(sj->C, pairs[e][1], ub);
-            vec_mat(ub, si->Ju + pairs[e][0] * 3 * ni, ni, Ji);
-            vec_mat(ua, sj->Ju + pairs[e][1] * 3 * nj, nj, Jj);
+            column(si->C, AXIS_PAIRS[e][0], ua);
+            column(sj->C, AXIS_PAIRS[e][1], ub);
+            vec_mat(ub, si->Ju + AXIS_PAIRS[e][0] * 3 * ni, ni, Ji);
+            vec_mat(ua, sj->Ju + AXIS_PAIRS[e][1] * 3 * nj, nj, Jj);
             put_row(in, row++, ua[0] * ub[0] + ua[1] * ub[1] + ua[2] * ub[2], j, Ji, Jj);
         }
         if (j->motion >= 0) { /* joints.coordinate - motion(t) */
